@@ -1,0 +1,20 @@
+//! The validated rotor model: plain parameter structs in SI units, one concept per file.
+//! Built from a rotor file by [`crate::rotor_file`]; turned into matrices by [`crate::fe`].
+
+mod amb;
+mod disc;
+mod material;
+mod rotor;
+mod shaft;
+mod support;
+mod tdb;
+mod unbalance;
+
+pub use amb::Amb;
+pub use disc::Disc;
+pub use material::Material;
+pub use rotor::{RayleighDamping, Rotor};
+pub use shaft::ShaftElement;
+pub use support::Support;
+pub use tdb::Tdb;
+pub use unbalance::Unbalance;

@@ -1,0 +1,31 @@
+"""Shared fixtures: the ROSS 2.3.0 reference data in tests/data (see tests/data/README.md)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+DATA_DIR = Path(__file__).parent / "data"
+
+# Make tests/reference_helpers.py importable whatever pytest's import mode is.
+if str(Path(__file__).parent) not in sys.path:
+    sys.path.insert(0, str(Path(__file__).parent))
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    """Folder with the reference rotors (``ross-example/``, ``uniform-beam/``)."""
+    return DATA_DIR
+
+
+@pytest.fixture(scope="session")
+def load_reference():
+    """``load_reference(name)`` -> the parsed ``tests/data/<name>/reference.json``."""
+
+    def load(name: str) -> dict:
+        return json.loads((DATA_DIR / name / "reference.json").read_text())
+
+    return load

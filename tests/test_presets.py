@@ -1,0 +1,127 @@
+"""Shipped rotor presets: they load, and the paper preset has the paper's node map
+(/work/shared/PAPER.md: 75 Timoshenko elements, AMBs 14/32/70, sensors 11/29/68, TDBs 7/38/73,
+impeller 10 kg, diameter 0.3 m, at node 75; Table 1 parameters)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rotor_gym import Rotor
+
+REQUIRED_PRESETS = ("paper", "ross-example", "uniform-beam")
+
+
+def _numbers(entry) -> list[float]:
+    """All numeric values in an entry (nested tables flattened), whatever their key names."""
+    if isinstance(entry, dict):
+        return [x for value in entry.values() for x in _numbers(value)]
+    if isinstance(entry, (list, tuple)):
+        return [x for value in entry for x in _numbers(value)]
+    if isinstance(entry, bool):
+        return []
+    if isinstance(entry, (int, float)):
+        return [float(entry)]
+    return []
+
+
+def _has_value(entry, expected: float) -> bool:
+    return any(math.isclose(abs(x), expected, rel_tol=1e-9) for x in _numbers(entry))
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return Rotor.preset("paper")
+
+
+def test_presets_listed():
+    names = Rotor.presets()
+    assert isinstance(names, list) and all(isinstance(n, str) for n in names)
+    for name in REQUIRED_PRESETS:
+        assert name in names
+
+
+@pytest.mark.parametrize("name", REQUIRED_PRESETS)
+def test_each_preset_loads(name):
+    r = Rotor.preset(name)
+    assert isinstance(r.name, str) and r.name
+    if name != "paper":
+        assert r.name == name
+    assert r.n_nodes == r.n_elements + 1
+    assert r.n_dof == 4 * r.n_nodes
+    positions = np.asarray(r.node_positions)
+    assert positions.shape == (r.n_nodes,)
+    assert positions[0] == 0.0 and np.all(np.diff(positions) > 0.0)
+    assert r.total_mass > 0.0
+    mats = r.matrices()
+    for key in ("M", "K", "K_shaft", "G", "C"):
+        assert mats[key].shape == (r.n_dof, r.n_dof)
+        assert np.all(np.isfinite(mats[key]))
+    # Rotor.load takes a preset name too.
+    assert Rotor.load(name).n_dof == r.n_dof
+
+
+@pytest.mark.parametrize("name", ["ross-example", "uniform-beam"])
+def test_test_rotor_presets_equal_reference_files(data_dir, name):
+    """The shipped test rotors are the rotors of tests/data (the ROSS reference inputs)."""
+    preset = Rotor.preset(name).matrices()
+    from_file = Rotor.load(str(data_dir / name / "rotor.toml")).matrices()
+    for key in ("M", "K", "K_shaft", "G", "C"):
+        np.testing.assert_array_equal(preset[key], from_file[key], err_msg=key)
+
+
+def test_paper_size(paper):
+    assert paper.n_elements == 75
+    assert paper.n_nodes == 76
+    assert paper.n_dof == 304
+
+
+def test_paper_ambs(paper):
+    ambs = paper.ambs
+    assert [a["node"] for a in ambs] == [14, 32, 70]
+    assert [a["sensor_node"] for a in ambs] == [11, 29, 68]
+    assert len({a["name"] for a in ambs}) == 3
+    for amb in ambs:  # Table 1: displacement stiffness factor 7.5e6 N/m, current stiffness 735 N/A
+        assert abs(amb["displacement_stiffness"]) == pytest.approx(7.5e6, rel=1e-12)
+        assert amb["current_stiffness"] == pytest.approx(735.0, rel=1e-12)
+        assert amb["max_current"] > 0.0
+
+
+def test_paper_tdbs(paper):
+    tdbs = paper.tdbs
+    assert [t["node"] for t in tdbs] == [7, 38, 73]
+    assert [t["name"] for t in tdbs] == ["TDB-CD1", "TDB-CD2", "TDB-ES"]
+    for tdb in tdbs:
+        assert tdb["clearance"] == pytest.approx(2.0e-4, rel=1e-12)  # 0.2 mm radial clearance
+        # Table 1 contact parameters (key names aside): k_t, c_t, k_c, p, lambda, mu_d, mu_s, gamma_k.
+        for value in (1.305e8, 3.27e3, 2.02e9, 10.0 / 9.0, 0.08, 0.1, 0.2, 1e11):
+            assert _has_value(tdb, value), f"{tdb['name']}: Table 1 value {value} not found in {tdb}"
+
+
+def test_paper_impeller(paper):
+    impeller = [d for d in paper.discs if d["node"] == 75]
+    assert len(impeller) == 1
+    disc = impeller[0]
+    assert disc["mass"] == pytest.approx(10.0, rel=1e-12)
+    # Physical bounds for a 10 kg body of radius 0.15 m: Ip <= m R^2, and Id >= Ip / 2 for any body.
+    assert 0.0 < disc["polar_inertia"] <= 10.0 * 0.15**2
+    assert disc["diametral_inertia"] >= 0.5 * disc["polar_inertia"] * (1 - 1e-12)
+
+
+def test_paper_total_mass_includes_the_impeller(paper):
+    m = paper.matrices()["M"]
+    u = np.zeros(paper.n_dof)
+    u[1::4] = 1.0  # rigid translation in y
+    assert u @ m @ u == pytest.approx(paper.total_mass, rel=1e-12)
+    assert paper.total_mass > 10.0
+
+
+def test_paper_free_free_has_four_rigid_body_modes(paper):
+    result = paper.undamped_modal(modes=8, include_supports=False)
+    assert len(result.rigid_body_hz) == 4
+    frequencies = np.asarray(result.frequencies_hz)
+    assert frequencies.shape == (8,)
+    assert np.all(frequencies > 0.0) and np.all(np.diff(frequencies) >= 0.0)
+    assert np.all(np.abs(result.rigid_body_hz) < 1e-3 * frequencies[0])
