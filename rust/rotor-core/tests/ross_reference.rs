@@ -124,3 +124,20 @@ fn campbell_equals_ross() {
         }
     }
 }
+
+#[test]
+fn free_rotor_has_eight_rigid_body_eigenvalues_at_any_speed() {
+    // Four rigid-body DoFs, two state-space eigenvalues each; when spinning, the tilt pair turns
+    // into the free precession λ = ±i Ω I_p / I_d of the rigid rotor.
+    let mats = assemble(&load("uniform-beam"));
+    for speed_hz in [0.0, 100.0] {
+        let r = modal::damped(&mats, speed_hz * 2.0 * std::f64::consts::PI, 8).unwrap();
+        assert_eq!(r.rigid_body.len(), 8, "at {speed_hz} Hz: {:?}", r.rigid_body.iter().map(|m| m.frequency_hz).collect::<Vec<_>>());
+    }
+    // Uniform solid beam: I_p / I_d = (m r²/2) / (m (3 r² + L²)/12).
+    let (r2, l) = (0.025f64.powi(2), 1.0f64);
+    let ratio = (r2 / 2.0) / ((3.0 * r2 + l * l) / 12.0);
+    let r = modal::damped(&mats, 100.0 * 2.0 * std::f64::consts::PI, 8).unwrap();
+    let fastest = r.rigid_body.iter().map(|m| m.frequency_hz).fold(0.0, f64::max);
+    assert!((fastest - 100.0 * ratio).abs() < 1e-6 * 100.0 * ratio, "precession {fastest} Hz vs {} Hz", 100.0 * ratio);
+}

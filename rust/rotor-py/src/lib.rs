@@ -1,0 +1,16 @@
+//! `rotor_gym._core`: thin pyo3 bindings of `rotor-core`. Python-facing conveniences (presets,
+//! result dataclasses) live in the `rotor_gym` package; this crate only wraps and converts.
+
+mod convert;
+mod errors;
+mod rotor;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<rotor::PyRotor>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -31,7 +31,11 @@ pub struct ModalResult {
     pub speed_rad_s: f64,
     /// Oscillating modes, ascending damped frequency.
     pub modes: Vec<DampedMode>,
-    /// Rigid-body modes (|λ| at round-off level).
+    /// Rigid-body motions: eigenvalues whose mode shape carries no strain energy
+    /// (φᴴKφ / φᴴMφ below [`RIGID_BODY_RELATIVE`] × the stiffness/mass scale). Each rigid-body
+    /// DoF gives two state-space eigenvalues and both are listed (λ = 0 twice at rest; with
+    /// mass-proportional damping 0 and −α; when spinning, the tilt pair becomes the free
+    /// precession ±i Ω I_p/I_d), so a free rotor always has 8 entries, a supported one none.
     pub rigid_body: Vec<DampedMode>,
     /// Overdamped and heavily damped modes (ζ ≥ [`OVERDAMPED_RATIO`]), ascending |λ|.
     pub overdamped: Vec<DampedMode>,
@@ -74,7 +78,7 @@ pub fn damped(mats: &GlobalMatrices, speed_rad_s: f64, modes: usize) -> Result<M
     let values = eig.S().column_vector();
     let vectors = eig.U();
 
-    let rigid_threshold = (RIGID_BODY_RELATIVE * stiffness_mass_scale(&mats.stiffness, &mats.mass)).sqrt();
+    let rigid_threshold = RIGID_BODY_RELATIVE * stiffness_mass_scale(&mats.stiffness, &mats.mass);
     let spinning = speed_rad_s != 0.0;
     let mut oscillating = Vec::new();
     let mut rigid_body = Vec::new();
@@ -84,10 +88,11 @@ pub fn damped(mats: &GlobalMatrices, speed_rad_s: f64, modes: usize) -> Result<M
         let magnitude = lambda.re.hypot(lambda.im);
         let real = lambda.im == 0.0;
         let heavily_damped = real || -lambda.re >= OVERDAMPED_RATIO * magnitude;
-        if lambda.im < 0.0 {
+        let mut shape: Vec<c64> = (0..n).map(|i| vectors[(i, j)] * scaling[i]).collect();
+        let rigid = strain_ratio(&mats.stiffness, &mats.mass, &shape) < rigid_threshold;
+        if lambda.im < 0.0 && !rigid {
             continue; // the conjugate of a listed mode
         }
-        let mut shape: Vec<c64> = (0..n).map(|i| vectors[(i, j)] * scaling[i]).collect();
         normalise(&mut shape);
         let mode = DampedMode {
             frequency_hz: magnitude / (2.0 * PI),
@@ -96,7 +101,7 @@ pub fn damped(mats: &GlobalMatrices, speed_rad_s: f64, modes: usize) -> Result<M
             whirl: if real { Whirl::None } else { classify(&shape, spinning) },
             shape,
         };
-        if magnitude < rigid_threshold {
+        if rigid {
             rigid_body.push(mode);
         } else if heavily_damped {
             overdamped.push(mode);
@@ -104,11 +109,31 @@ pub fn damped(mats: &GlobalMatrices, speed_rad_s: f64, modes: usize) -> Result<M
             oscillating.push(mode);
         }
     }
+    rigid_body.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     oscillating.sort_by(|a, b| a.damped_frequency_hz.total_cmp(&b.damped_frequency_hz));
     oscillating.truncate(modes);
     overdamped.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
     overdamped.truncate(modes);
     Ok(ModalResult { speed_rad_s, modes: oscillating, rigid_body, overdamped })
+}
+
+/// Strain-energy ratio Re(φᴴ K φ) / Re(φᴴ M φ) (rad²/s²): ω² of an undamped elastic mode,
+/// round-off for a rigid-body motion.
+fn strain_ratio(k: &DMatrix<f64>, m: &DMatrix<f64>, shape: &[c64]) -> f64 {
+    let quadratic = |a: &DMatrix<f64>| -> f64 {
+        let mut sum = 0.0;
+        for j in 0..shape.len() {
+            let (mut re, mut im) = (0.0, 0.0);
+            for i in 0..shape.len() {
+                re += a[(i, j)] * shape[i].re;
+                im += a[(i, j)] * shape[i].im;
+            }
+            // (A φ)_j · conj(φ_j), real part (A symmetric)
+            sum += re * shape[j].re + im * shape[j].im;
+        }
+        sum
+    };
+    quadratic(k).abs() / quadratic(m).abs().max(f64::MIN_POSITIVE)
 }
 
 /// Scales a shape so that its largest translation (x or y) is 1 + 0i.

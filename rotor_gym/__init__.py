@@ -1,0 +1,28 @@
+"""rotor_gym: a flexible high-speed rotor on three active magnetic bearings with touchdown bearings.
+
+The physics lives in a Rust core (``rotor_gym._core``); this package adds the Python API:
+
+>>> from rotor_gym import Rotor
+>>> rotor = Rotor.preset("ross-example")
+>>> rotor.modal(speed_hz=50.0).modes[0].whirl
+'backward'
+
+Units are SI (m, kg, s, N, rad); spin speeds are given in Hz at this interface.
+DoF order per node: ``[x, y, theta_x, theta_y]`` with dx/dz = +theta_y, dy/dz = -theta_x
+(ROSS's convention; y vertical, gravity along -y, spin about +z).
+"""
+
+from rotor_gym._core import NumericalError, RotorFileError, RotorGymError, __version__
+from rotor_gym.rotor import CampbellResult, ModalResult, Mode, Rotor, UndampedResult
+
+__all__ = [
+    "CampbellResult",
+    "ModalResult",
+    "Mode",
+    "NumericalError",
+    "Rotor",
+    "RotorFileError",
+    "RotorGymError",
+    "UndampedResult",
+    "__version__",
+]
