@@ -258,20 +258,22 @@ def plot_campbell(rotor: Any, result: Any, path: str | Path) -> Path:
     speeds = [float(s) for s in result.speeds_hz]
     forward, backward, loose = _whirl_tracks(result)
 
-    fig = Figure(figsize=(8.0, 5.5), layout="constrained")
+    fig = Figure(figsize=(9.0, 5.5), layout="constrained")
     ax = fig.subplots()
     y_max = 0.0
-    for branches, style, label in ((forward, "-", "forward whirl"), (backward, "--", "backward whirl")):
+    for branches, style in ((forward, "-"), (backward, "--")):
         n_tracks = min((len(b) for b in branches), default=0)
         for k in range(n_tracks):
             values = [b[k] for b in branches]
             y_max = max(y_max, max(values))
-            ax.plot(speeds, values, style, color=f"C{k % 10}", label=label if k == 0 else None)
+            ax.plot(speeds, values, style, color=f"C{k % 10}")
         # Modes that do not exist at every speed (e.g. a mode leaving the requested range).
         extra = [(s, f) for s, b in zip(speeds, branches) for f in b[n_tracks:]]
         if extra:
             ax.plot([s for s, _ in extra], [f for _, f in extra], "o" if style == "-" else "x",
                     color="0.5", markersize=3, linestyle="none")
+    ax.plot([], [], "-", color="0.2", label="forward whirl")
+    ax.plot([], [], "--", color="0.2", label="backward whirl")
     if loose:
         ax.plot([s for s, _ in loose], [f for _, f in loose], "s", color="0.3", markersize=3,
                 linestyle="none", label="mixed whirl")
@@ -285,7 +287,7 @@ def plot_campbell(rotor: Any, result: Any, path: str | Path) -> Path:
     ax.set_ylabel("damped natural frequency [Hz]")
     ax.set_title(f"Campbell diagram: {rotor.name}")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     out = Path(path)
     fig.savefig(out, dpi=150)
     return out

@@ -17,12 +17,13 @@ Whirl = Literal["forward", "backward", "mixed", "none"]
 
 @dataclass(frozen=True)
 class Mode:
-    """One damped mode (eigenvalue lambda with Im(lambda) >= 0)."""
+    """One damped mode: an eigenvalue lambda of the state-space problem (for oscillating and
+    overdamped modes the member with Im(lambda) >= 0 of its conjugate pair)."""
 
     frequency_hz: float
     """Natural frequency |lambda| / 2 pi (Hz)."""
     damped_frequency_hz: float
-    """Damped frequency Im(lambda) / 2 pi (Hz)."""
+    """Damped frequency |Im(lambda)| / 2 pi (Hz)."""
     damping_ratio: float
     """-Re(lambda) / |lambda| (1 for a real, overdamped lambda)."""
     whirl: Whirl
@@ -36,9 +37,13 @@ class Mode:
 class ModalResult:
     """Damped gyroscopic modes at one spin speed.
 
-    ``modes`` are the oscillating modes in ascending damped frequency; rigid-body modes
-    (|lambda| at round-off level) and overdamped ones (damping ratio >= 1/sqrt(2): no resonance
-    peak) are listed apart. At 0 Hz each degenerate x/y pair appears twice in ``modes``.
+    ``modes`` are the oscillating modes in ascending damped frequency. Listed apart:
+    ``rigid_body`` — eigenvalues whose shape carries no strain energy; each rigid-body DoF gives
+    two state-space eigenvalues and both are listed (a free rotor always has 8: lambda = 0 twice
+    at rest, 0 and -alpha with mass-proportional damping, and the free precession
+    i Omega I_p / I_d when spinning); ``overdamped`` — damping ratio >= 1/sqrt(2) (no resonance
+    peak), at most ``modes`` of them. At 0 Hz each degenerate x/y pair appears twice in
+    ``modes``, with whirl 'none'.
     """
 
     speed_hz: float
@@ -87,9 +92,18 @@ class CampbellResult:
     results: list[ModalResult]
 
     def frequencies(self, whirl: Whirl) -> np.ndarray:
-        """Damped frequencies (Hz) of the modes with this whirl, shape (n_speeds, k), where k is
-        the smallest number of such modes found at any speed."""
-        per_speed = [[m.damped_frequency_hz for m in r.modes if m.whirl == whirl] for r in self.results]
+        """Damped frequencies (Hz) of the modes with this whirl ('forward' or 'backward'), shape
+        (n_speeds, k), where k is the smallest number of such modes found at any speed.
+
+        At 0 Hz, where whirl is undefined, both branches start from the degenerate pairs: one
+        member of each pair counts as forward and the other as backward."""
+
+        def branch(r: ModalResult) -> list[float]:
+            if r.speed_hz == 0.0:
+                return [m.damped_frequency_hz for m in r.modes[::2]]
+            return [m.damped_frequency_hz for m in r.modes if m.whirl == whirl]
+
+        per_speed = [branch(r) for r in self.results]
         k = min(len(f) for f in per_speed)
         return np.array([f[:k] for f in per_speed], dtype=float).reshape(len(per_speed), k)
 

@@ -86,8 +86,14 @@ def test_modal_free_free_lists_rigid_body_modes_apart(capsys, data_dir, tmp_path
     code, out, err = run(capsys, "modal", str(path), "--json")
     assert code == 0, err
     data = json.loads(out)
-    assert len(data["rigid_body"]) == 4
-    assert all(m["damped_frequency_hz"] > 1.0 for m in data["modes"])
+    # 4 rigid-body DoFs (2 translations, 2 tilts); in the first-order (state-space) problem each
+    # has two eigenvalues (a double zero for this undamped free rotor): 4 or 8 entries, all ~0 Hz.
+    # 4 rigid-body DoFs, two state-space eigenvalues each (both listed)
+    assert len(data["rigid_body"]) == 8, data["rigid_body"]
+    assert all(m["frequency_hz"] < 1e-2 for m in data["rigid_body"])
+    # ... and none of them is mixed into the flexible modes (first one 229.8 Hz, ROSS).
+    assert len(data["modes"]) == 8
+    assert all(m["damped_frequency_hz"] > 200.0 for m in data["modes"])
 
 
 # ----------------------------------------------------------------------------- campbell

@@ -136,14 +136,15 @@ def test_campbell_forward_backward(campbell, load_reference, speed_index):
 
 
 def test_campbell_frequencies_by_whirl(ross_example, load_reference):
-    """CampbellResult.frequencies(whirl) over the spinning speeds equals the reference arrays."""
+    """CampbellResult.frequencies(whirl) over all speeds (0 Hz included: both branches start
+    from the degenerate pairs) equals the reference arrays."""
     reference = load_reference("ross-example")["campbell"]
-    result = ross_example.campbell(reference["speeds_hz"][1:], modes=8)
+    result = ross_example.campbell(reference["speeds_hz"], modes=8)
     forward = np.asarray(result.frequencies("forward"))
     backward = np.asarray(result.frequencies("backward"))
-    assert forward.shape == backward.shape == (3, 4)
-    np.testing.assert_allclose(forward, reference["forward_hz"][1:], rtol=DAMPED_RTOL, atol=0.0)
-    np.testing.assert_allclose(backward, reference["backward_hz"][1:], rtol=DAMPED_RTOL, atol=0.0)
+    assert forward.shape == backward.shape == (4, 4)
+    np.testing.assert_allclose(forward, reference["forward_hz"], rtol=DAMPED_RTOL, atol=0.0)
+    np.testing.assert_allclose(backward, reference["backward_hz"], rtol=DAMPED_RTOL, atol=0.0)
 
 
 def test_gyroscopic_splitting_trend(campbell, load_reference):

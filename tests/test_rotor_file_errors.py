@@ -20,8 +20,8 @@ from rotor_gym import Rotor, RotorFileError, RotorGymError
 
 try:  # Python >= 3.11
     import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    tomllib = pytest.importorskip("tomli")
+except ModuleNotFoundError:  # pragma: no cover - Python 3.9/3.10: use the parsed entries instead
+    tomllib = None
 
 SOURCE = "bad-rotor.toml"
 N_NODES = 11  # the base rotor has 10 elements, nodes 0..10
@@ -59,8 +59,12 @@ def to_toml(data: dict) -> str:
 def _paper_entries(table: str) -> list[dict]:
     """[[amb]] / [[tdb]] entries exactly as written in the shipped paper preset (so this test
     does not restate their many parameters)."""
-    path = Path(rotor_gym.__file__).parent / "presets" / "paper.toml"
-    entries = tomllib.loads(path.read_text())[table]
+    if tomllib is not None:
+        path = Path(rotor_gym.__file__).parent / "presets" / "paper.toml"
+        entries = tomllib.loads(path.read_text())[table]
+    else:  # pragma: no cover - the parsed entries (defaults applied; unset optional keys are None)
+        parsed = Rotor.preset("paper").ambs if table == "amb" else Rotor.preset("paper").tdbs
+        entries = [{k: v for k, v in entry.items() if v is not None} for entry in parsed]
     assert len(entries) >= 2, f"paper preset has fewer than two [[{table}]] entries"
     return entries
 

@@ -8,12 +8,14 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// One eigenvalue λ of the damped gyroscopic system (the one with Im λ ≥ 0 of a conjugate pair).
+/// One eigenvalue λ of the damped gyroscopic system: for oscillating and overdamped modes the
+/// member with Im λ ≥ 0 of a conjugate pair; rigid-body entries list both members
+/// (see [`ModalResult::rigid_body`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct DampedMode {
     /// Natural frequency |λ| / 2π (Hz).
     pub frequency_hz: f64,
-    /// Damped frequency Im λ / 2π (Hz).
+    /// Damped frequency |Im λ| / 2π (Hz).
     pub damped_frequency_hz: f64,
     /// Damping ratio −Re λ / |λ| (1 for a real, overdamped λ).
     pub damping_ratio: f64,
@@ -96,7 +98,7 @@ pub fn damped(mats: &GlobalMatrices, speed_rad_s: f64, modes: usize) -> Result<M
         normalise(&mut shape);
         let mode = DampedMode {
             frequency_hz: magnitude / (2.0 * PI),
-            damped_frequency_hz: if real { 0.0 } else { lambda.im / (2.0 * PI) },
+            damped_frequency_hz: if real { 0.0 } else { lambda.im.abs() / (2.0 * PI) },
             damping_ratio: if magnitude > 0.0 { -lambda.re / magnitude } else { 0.0 },
             whirl: if real { Whirl::None } else { classify(&shape, spinning) },
             shape,
