@@ -9,10 +9,13 @@
 
 pub mod error;
 pub mod fe;
+pub mod forces;
 pub mod modal;
 pub mod model;
 pub mod presets;
 pub mod rotor_file;
+pub mod scenario;
+pub mod sim;
 
 pub use error::{FileLocation, Result, RotorError, RotorFileError};
 pub use model::Rotor;

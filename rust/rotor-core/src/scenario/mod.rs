@@ -1,0 +1,3 @@
+//! Scenarios built on the simulation: the paper's rotor drop.
+
+pub mod drop;

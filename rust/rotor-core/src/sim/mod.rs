@@ -1,0 +1,12 @@
+//! Time-domain simulation: full-order and Craig–Bampton reduced models, HHT-α integration
+//! with the contact forces solved by Newton iteration on the local DoFs.
+
+mod equilibrium;
+pub mod hht;
+pub mod options;
+pub mod reduction;
+mod simulation;
+pub mod structure;
+
+pub use options::{ModelKind, SimOptions};
+pub use simulation::{SimError, Simulation, TdbStats};

@@ -1,0 +1,484 @@
+//! Time-domain simulation of the rotor–AMB–TDB system: one object used by the CLI, the
+//! scenarios and (later) the environments. It owns the model (full or reduced), the integrator
+//! state, the ZOH currents and fault mode, and per-TDB statistics.
+
+use super::hht::{Hht, HhtState, LocalForces};
+use super::options::{ModelKind, SimOptions};
+use super::reduction::craig_bampton;
+use super::structure::{LocalDofs, Structure};
+use crate::error::RotorError;
+use crate::fe::assemble;
+use crate::forces::amb::{amb_force, linear_negative_stiffness, saturate, AmbForceModel, FaultMode};
+use crate::forces::tdb::{tdb_force, TdbForce};
+use crate::model::{Amb, Rotor, Tdb};
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+/// Running statistics of one TDB since the last [`Simulation::reset_stats`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TdbStats {
+    /// Largest force magnitude (N).
+    pub peak_force: f64,
+    /// Largest |f_x| (N).
+    pub peak_fx: f64,
+    /// Largest |f_y| (N).
+    pub peak_fy: f64,
+    /// Rising crossings of the impact threshold (10 kN by default); re-armed once the force
+    /// falls below half the threshold, so one bounce counts once.
+    pub impacts: u32,
+    armed: bool,
+}
+
+impl TdbStats {
+    fn update(&mut self, f: &TdbForce, threshold: f64) {
+        let magnitude = f.fx.hypot(f.fy);
+        self.peak_force = self.peak_force.max(magnitude);
+        self.peak_fx = self.peak_fx.max(f.fx.abs());
+        self.peak_fy = self.peak_fy.max(f.fy.abs());
+        if self.armed && magnitude > threshold {
+            self.impacts += 1;
+            self.armed = false;
+        } else if !self.armed && magnitude < 0.5 * threshold {
+            self.armed = true;
+        }
+    }
+}
+
+/// Nonlinear local forces: TDB contact, and AMBs when the bias-flux model is used.
+struct Forces<'a> {
+    tdbs: &'a [Tdb],
+    ambs: &'a [Amb],
+    spin: f64,
+    /// Bias-flux AMB forces are nonlinear (rows after the TDB block); linear AMBs are external.
+    bias_flux: bool,
+    fault: FaultMode,
+    currents: &'a [f64],
+}
+
+impl LocalForces for Forces<'_> {
+    fn n_nonlinear(&self) -> usize {
+        2 * self.tdbs.len() + if self.bias_flux { 2 * self.ambs.len() } else { 0 }
+    }
+
+    fn nonlinear(&self, u: &[f64], w: &[f64], f: &mut [f64]) {
+        for (i, t) in self.tdbs.iter().enumerate() {
+            let r = tdb_force(t, u[2 * i], u[2 * i + 1], w[2 * i], w[2 * i + 1], self.spin);
+            f[2 * i] = r.fx;
+            f[2 * i + 1] = r.fy;
+        }
+        if self.bias_flux {
+            let o = 2 * self.tdbs.len();
+            for (j, a) in self.ambs.iter().enumerate() {
+                for axis in 0..2 {
+                    let k = o + 2 * j + axis;
+                    f[k] = amb_force(a, AmbForceModel::BiasFlux, self.fault, u[k], self.currents[2 * j + axis]);
+                }
+            }
+        }
+    }
+}
+
+fn forces_of<'a>(rotor: &'a Rotor, options: &SimOptions, fault: FaultMode, currents: &'a [f64]) -> Forces<'a> {
+    Forces {
+        tdbs: &rotor.tdbs,
+        ambs: &rotor.ambs,
+        spin: options.spin,
+        bias_flux: options.amb_model == AmbForceModel::BiasFlux,
+        fault,
+        currents,
+    }
+}
+
+/// Why a simulation stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimError {
+    /// Non-finite state, runaway penetration, or a failed contact iteration.
+    Diverged(String),
+}
+
+/// A rotor simulation at constant spin.
+pub struct Simulation {
+    rotor: Rotor,
+    options: SimOptions,
+    local: LocalDofs,
+    structure: Structure,
+    hht: Hht,
+    state: HhtState,
+    /// Rows of P for the nonlinear local DoFs.
+    nonlinear_rows: Vec<usize>,
+    time: f64,
+    currents: Vec<f64>,
+    fault: FaultMode,
+    stats: Vec<TdbStats>,
+    last_forces: Vec<TdbForce>,
+    rng: ChaCha8Rng,
+    noise: Option<Normal<f64>>,
+    /// Adaptive step level k (h = T_c / 2^k) of the full model.
+    level: u32,
+    steps: u64,
+    diverged: Option<String>,
+}
+
+/// Deepest step level of the adaptive full model: T_c / 2^20 ≈ 0.1 ns at 10 kHz.
+const MAX_LEVEL: u32 = 20;
+
+impl Simulation {
+    pub fn new(rotor: &Rotor, options: SimOptions) -> Result<Self, RotorError> {
+        let invalid = |name: &'static str, expected: &str, got: String| RotorError::InvalidArgument { name, expected: expected.into(), got };
+        if !(options.control_period.is_finite() && options.control_period > 0.0) {
+            return Err(invalid("control_period", "a positive period in s", options.control_period.to_string()));
+        }
+        if !options.spin.is_finite() {
+            return Err(invalid("spin", "a finite spin speed", options.spin.to_string()));
+        }
+        if !(options.sensor_noise >= 0.0 && options.sensor_noise.is_finite()) {
+            return Err(invalid("sensor_noise", "a standard deviation in m, >= 0", options.sensor_noise.to_string()));
+        }
+        match options.model {
+            ModelKind::Full { tolerance } if !(tolerance > 0.0) => {
+                return Err(invalid("tolerance", "a positive local error bound in m", tolerance.to_string()));
+            }
+            ModelKind::Reduced { substeps, .. } if substeps == 0 => {
+                return Err(invalid("substeps", "at least 1 substep per control period", "0".into()));
+            }
+            _ => {}
+        }
+        if options.amb_model == AmbForceModel::BiasFlux {
+            if let Some(a) = rotor.ambs.iter().find(|a| a.air_gap.is_none()) {
+                return Err(invalid("amb_model", "'linear', or air_gap and bias_current for every [[amb]]", format!("'bias_flux' with AMB '{}' lacking them", a.name)));
+            }
+        }
+        let mut rotor = rotor.clone();
+        rotor.unbalance = options.unbalance;
+        let mats = assemble(&rotor);
+        let local = LocalDofs::new(&rotor);
+        let structure = match options.model {
+            ModelKind::Full { .. } => Structure::full(&mats, &local, options.spin, options.gravity),
+            ModelKind::Reduced { modes, .. } => {
+                let t = craig_bampton(&mats, &local.unique(), modes)?;
+                Structure::projected(&mats, &local, options.spin, options.gravity, t)
+            }
+        };
+        let n_tdb = 2 * rotor.tdbs.len();
+        let mut nonlinear_rows: Vec<usize> = (local.tdb..local.tdb + n_tdb).collect();
+        if options.amb_model == AmbForceModel::BiasFlux {
+            nonlinear_rows.extend(local.amb..local.amb + 2 * rotor.ambs.len());
+        }
+        let pn = DMatrix::from_fn(nonlinear_rows.len(), structure.n(), |i, j| structure.local[(nonlinear_rows[i], j)]);
+        let fault = FaultMode::None;
+        let stiffness = Self::stiffness_for(&rotor, &options, &local, &structure, fault);
+        let hht = Hht::new(options.hht, structure.mass.clone(), structure.damping.clone(), stiffness, pn, structure.local.clone())?;
+        let n = structure.n();
+        let currents = vec![0.0; 2 * rotor.ambs.len()];
+        let noise = (options.sensor_noise > 0.0).then(|| Normal::new(0.0, options.sensor_noise).expect("validated"));
+        let mut sim = Self {
+            local,
+            hht,
+            state: HhtState::placeholder(n),
+            nonlinear_rows,
+            time: 0.0,
+            currents,
+            fault,
+            stats: vec![TdbStats { armed: true, ..Default::default() }; rotor.tdbs.len()],
+            last_forces: vec![TdbForce::default(); rotor.tdbs.len()],
+            rng: ChaCha8Rng::seed_from_u64(options.seed),
+            noise,
+            level: 0,
+            steps: 0,
+            diverged: None,
+            structure,
+            rotor,
+            options,
+        };
+        sim.set_state(DVector::zeros(n), DVector::zeros(n));
+        Ok(sim)
+    }
+
+    /// K in generalised coordinates with the linear AMB negative stiffness −k_s on the
+    /// actuator DoFs (K − k_s Paᵀ Pa), as the fault mode requires.
+    fn stiffness_for(rotor: &Rotor, options: &SimOptions, local: &LocalDofs, s: &Structure, fault: FaultMode) -> DMatrix<f64> {
+        let mut k = s.stiffness.clone();
+        for (j, a) in rotor.ambs.iter().enumerate() {
+            let ks = linear_negative_stiffness(a, options.amb_model, fault);
+            if ks != 0.0 {
+                for axis in 0..2 {
+                    let row = s.local.row(local.amb + 2 * j + axis);
+                    k -= row.transpose() * row * ks;
+                }
+            }
+        }
+        k
+    }
+
+    fn forces(&self) -> Forces<'_> {
+        forces_of(&self.rotor, &self.options, self.fault, &self.currents)
+    }
+
+    /// Gravity plus the state-independent local forces (linear-AMB current forces, unbalance)
+    /// at time t, in generalised coordinates.
+    fn external(&self, t: f64) -> DVector<f64> {
+        let mut local = DVector::zeros(self.local.len());
+        if self.options.amb_model == AmbForceModel::Linear && self.fault == FaultMode::None {
+            for (j, a) in self.rotor.ambs.iter().enumerate() {
+                for axis in 0..2 {
+                    local[self.local.amb + 2 * j + axis] = a.current_stiffness * saturate(a, self.currents[2 * j + axis]);
+                }
+            }
+        }
+        if let (Some(u), Some(o)) = (self.rotor.unbalance, self.local.unbalance) {
+            let amplitude = u.magnitude * self.options.spin * self.options.spin;
+            let angle = self.options.spin * t + u.phase;
+            local[o] += amplitude * angle.cos();
+            local[o + 1] += amplitude * angle.sin();
+        }
+        &self.structure.gravity + self.structure.local.transpose() * local
+    }
+
+    /// Sets the generalised state (q, q̇) and recomputes the consistent acceleration.
+    pub fn set_state(&mut self, q: DVector<f64>, v: DVector<f64>) {
+        let f = self.external(self.time);
+        self.state = self.hht.initial_state(q, v, &f, &self.forces());
+        self.refresh_tdb_forces();
+    }
+
+    /// Commanded control currents, `[AMB₀ x, AMB₀ y, AMB₁ x, …]` (A); saturated at ±i_max and
+    /// held until the next call (zero-order hold). NaN commands count as 0.
+    pub fn set_currents(&mut self, currents: &[f64]) -> Result<(), RotorError> {
+        if currents.len() != self.currents.len() {
+            return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.currents.len()), got: format!("{} values", currents.len()) });
+        }
+        for (j, a) in self.rotor.ambs.iter().enumerate() {
+            for axis in 0..2 {
+                self.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
+            }
+        }
+        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH.
+        let (q, v) = (self.state.q.clone(), self.state.v.clone());
+        self.set_state(q, v);
+        Ok(())
+    }
+
+    /// Switches the AMB fault mode (takes effect immediately).
+    pub fn set_fault(&mut self, fault: FaultMode) {
+        if fault != self.fault {
+            self.fault = fault;
+            let k = Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, fault);
+            self.hht.set_stiffness(k);
+            let (q, v) = (self.state.q.clone(), self.state.v.clone());
+            self.set_state(q, v);
+        }
+    }
+
+    /// Advances one control period. After a divergence every call returns the error again.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if let Some(e) = &self.diverged {
+            return Err(SimError::Diverged(e.clone()));
+        }
+        let result = match self.options.model {
+            ModelKind::Reduced { substeps, .. } => {
+                let h = self.options.control_period / substeps as f64;
+                let t0 = self.time;
+                (1..=substeps).try_for_each(|k| self.substep(h, t0 + k as f64 * h))
+            }
+            ModelKind::Full { tolerance } => self.adaptive_period(tolerance),
+        };
+        if let Err(e) = result {
+            let message = e.to_string();
+            self.diverged = Some(message.clone());
+            return Err(SimError::Diverged(message));
+        }
+        Ok(())
+    }
+
+    /// One accepted step to `t_end` of length h; updates statistics and checks divergence.
+    fn substep(&mut self, h: f64, t_end: f64) -> Result<(), RotorError> {
+        let f = self.external(t_end);
+        let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
+        self.hht.step(&mut self.state, h, &f, &forces)?;
+        self.time = t_end;
+        self.steps += 1;
+        self.after_step()
+    }
+
+    fn adaptive_period(&mut self, tolerance: f64) -> Result<(), RotorError> {
+        let tc = self.options.control_period;
+        let t_start = self.time;
+        let mut done: u64 = 0; // in units of the finest level
+        let total: u64 = 1 << MAX_LEVEL;
+        let mut good_steps = 0;
+        while done < total {
+            let stride = 1u64 << (MAX_LEVEL - self.level);
+            let h = tc / (1u64 << self.level) as f64;
+            let t_end = t_start + tc * ((done + stride) as f64 / total as f64);
+            let f = self.external(t_end);
+            let saved = self.state.clone();
+            let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
+            let report = self.hht.step(&mut self.state, h, &f, &forces);
+            let accept = match &report {
+                Ok(r) => r.local_error <= tolerance,
+                Err(_) => false,
+            };
+            if !accept && self.level < MAX_LEVEL {
+                self.state = saved;
+                self.level += 1;
+                good_steps = 0;
+                continue;
+            }
+            let last = report?.local_error;
+            done += stride;
+            self.time = t_end;
+            self.steps += 1;
+            self.after_step()?;
+            good_steps += 1;
+            // Coarsen when the error is well below the bound and the next step stays aligned.
+            if last < 0.05 * tolerance && good_steps >= 4 && self.level > 0 && done % (stride * 2) == 0 {
+                self.level -= 1;
+                good_steps = 0;
+            }
+        }
+        Ok(())
+    }
+
+    fn after_step(&mut self) -> Result<(), RotorError> {
+        self.refresh_tdb_forces();
+        for (i, f) in self.last_forces.iter().enumerate() {
+            self.stats[i].update(f, self.options.impact_threshold);
+            let limit = self.options.divergence_penetration * self.rotor.tdbs[i].clearance;
+            if !(f.penetration < limit) {
+                return Err(RotorError::Numerical {
+                    what: "time integration",
+                    detail: format!("runaway penetration {:e} m at {} (limit {limit:e} m)", f.penetration, self.rotor.tdbs[i].name),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn refresh_tdb_forces(&mut self) {
+        let u = self.local_displacements();
+        let w = &self.structure.local * &self.state.v;
+        for (i, t) in self.rotor.tdbs.iter().enumerate() {
+            let (ix, iy) = (self.local.tdb + 2 * i, self.local.tdb + 2 * i + 1);
+            self.last_forces[i] = tdb_force(t, u[ix], u[iy], w[ix], w[iy], self.options.spin);
+        }
+    }
+
+    // --- readers -------------------------------------------------------------------------
+
+    pub fn rotor(&self) -> &Rotor {
+        &self.rotor
+    }
+
+    pub fn options(&self) -> &SimOptions {
+        &self.options
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Integration steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn fault(&self) -> FaultMode {
+        self.fault
+    }
+
+    /// Saturated currents currently held (A).
+    pub fn currents(&self) -> &[f64] {
+        &self.currents
+    }
+
+    /// Generalised state (q, q̇) — physical DoFs for the full model.
+    pub fn generalised_state(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.state.q, &self.state.v)
+    }
+
+    /// Physical displacements and velocities of every DoF (reconstructed for the reduced model).
+    pub fn physical_state(&self) -> (DVector<f64>, DVector<f64>) {
+        (self.structure.physical(&self.state.q), self.structure.physical(&self.state.v))
+    }
+
+    /// Displacements at the local DoFs (order of [`LocalDofs`]).
+    pub fn local_displacements(&self) -> DVector<f64> {
+        &self.structure.local * &self.state.q
+    }
+
+    /// Sensor signals `[S₀ x, S₀ y, S₁ x, …]` (m), with noise if configured.
+    pub fn sensors(&mut self) -> Vec<f64> {
+        let u = self.local_displacements();
+        let n = 2 * self.rotor.ambs.len();
+        let mut out: Vec<f64> = (0..n).map(|k| u[self.local.sensor + k]).collect();
+        if let Some(noise) = self.noise {
+            for v in &mut out {
+                *v += noise.sample(&mut self.rng);
+            }
+        }
+        out
+    }
+
+    /// Sensor velocities (m/s), noise-free.
+    pub fn sensor_velocities(&self) -> Vec<f64> {
+        let w = &self.structure.local * &self.state.v;
+        (0..2 * self.rotor.ambs.len()).map(|k| w[self.local.sensor + k]).collect()
+    }
+
+    /// Forces of each TDB on the rotor at the current state.
+    pub fn tdb_forces(&self) -> &[TdbForce] {
+        &self.last_forces
+    }
+
+    pub fn tdb_stats(&self) -> &[TdbStats] {
+        &self.stats
+    }
+
+    pub fn reset_stats(&mut self) {
+        for s in &mut self.stats {
+            *s = TdbStats { armed: true, ..Default::default() };
+        }
+    }
+
+    /// Local DoF layout.
+    pub fn local_dofs(&self) -> &LocalDofs {
+        &self.local
+    }
+
+    pub fn structure(&self) -> &Structure {
+        &self.structure
+    }
+
+    pub(crate) fn nonlinear_rows(&self) -> &[usize] {
+        &self.nonlinear_rows
+    }
+
+    pub(crate) fn nonlinear_forces_at(&self, u_local: &DVector<f64>) -> Vec<f64> {
+        let u: Vec<f64> = self.nonlinear_rows.iter().map(|&r| u_local[r]).collect();
+        let w = vec![0.0; u.len()];
+        let mut f = vec![0.0; u.len()];
+        self.forces().nonlinear(&u, &w, &mut f);
+        f
+    }
+
+    pub(crate) fn external_now(&self) -> DVector<f64> {
+        self.external(self.time)
+    }
+
+    pub(crate) fn current_stiffness_matrix(&self) -> &DMatrix<f64> {
+        self.hht.stiffness()
+    }
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Diverged(m) => write!(f, "simulation diverged: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
