@@ -12,17 +12,22 @@ DoF order per node: ``[x, y, theta_x, theta_y]`` with dx/dz = +theta_y, dy/dz = 
 (ROSS's convention; y vertical, gravity along -y, spin about +z).
 """
 
-from rotor_gym._core import NumericalError, RotorFileError, RotorGymError, __version__
+from rotor_gym._core import NumericalError, RotorFileError, RotorGymError, SimulationDiverged, __version__
 from rotor_gym.rotor import CampbellResult, ModalResult, Mode, Rotor, UndampedResult
+from rotor_gym.simulation import DropResult, Simulation, drop
 
 __all__ = [
     "CampbellResult",
+    "DropResult",
     "ModalResult",
     "Mode",
     "NumericalError",
     "Rotor",
     "RotorFileError",
     "RotorGymError",
+    "Simulation",
+    "SimulationDiverged",
     "UndampedResult",
     "__version__",
+    "drop",
 ]

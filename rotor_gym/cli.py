@@ -5,6 +5,8 @@ Subcommands::
     rotor-gym modal    ROTOR_OR_PRESET [--speed-hz S] [--modes N] [--json]
     rotor-gym campbell ROTOR_OR_PRESET [--speeds-hz 0,50,100 | --max-speed-hz F --n-speeds N]
                                        [--modes N] [--json] [--plot FILE.png]
+    rotor-gym drop     [ROTOR_OR_PRESET] [--speed-hz 50] [--unbalance-gmm 0] [--phase-deg 0]
+                                       [--duration 0.5] [--model reduced|full] [--json] [--plot DIR]
 
 ``ROTOR_OR_PRESET`` is a path to a rotor TOML file or the name of a shipped preset
 (``rotor-gym modal paper``); see ``Rotor.load``.
@@ -22,6 +24,8 @@ import math
 import sys
 from pathlib import Path
 from typing import Any, Sequence
+
+from rotor_gym import drop_command
 
 #: Default Campbell speeds [Hz] when neither --speeds-hz nor --max-speed-hz is given.
 DEFAULT_CAMPBELL_SPEEDS_HZ = (0.0, 50.0, 100.0, 150.0)
@@ -72,7 +76,7 @@ def _speed_list(text: str) -> list[float]:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rotor-gym",
-        description="Flexible rotor on active magnetic bearings: finite element model and modal analysis.",
+        description="Flexible rotor on active magnetic bearings with touchdown bearings: FE model, modal analysis, drop simulation.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -122,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     campbell.add_argument("--json", action="store_true", help='print {"speeds_hz": [...], "results": [...]} as JSON')
     campbell.add_argument("--plot", metavar="FILE.png", default=None, help="write the Campbell diagram (needs matplotlib)")
     campbell.set_defaults(func=_cmd_campbell)
+
+    drop_command.add_parser(sub, rotor_help, _finite_float, MissingDependencyError)
     return parser
 
 

@@ -3,6 +3,7 @@
 //! RotorGymError (Exception)
 //! ├── RotorFileError (also ValueError): a rotor file that cannot become a model
 //! └── NumericalError (also ArithmeticError): an analysis that failed numerically
+//!     └── SimulationDiverged: a time integration that diverged
 
 use pyo3::exceptions::{PyArithmeticError, PyException, PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -28,11 +29,17 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RotorFileError", file_error)?;
     let numerical = subclass(py, "NumericalError", &py.get_type::<PyArithmeticError>().into_any(),
         "An analysis failed numerically (e.g. a mass matrix that is not positive definite).")?;
-    m.add("NumericalError", numerical)?;
+    m.add("NumericalError", numerical.clone())?;
+    let dict = pyo3::types::PyDict::new(py);
+    dict.set_item("__doc__", "The time integration diverged (non-finite state or runaway penetration); the simulation stays stopped.")?;
+    dict.set_item("__module__", "rotor_gym")?;
+    let diverged = py.get_type::<pyo3::types::PyType>().call1(("SimulationDiverged", PyTuple::new(py, [numerical])?, dict))?;
+    m.add("SimulationDiverged", diverged)?;
     Ok(())
 }
 
-fn raise(py: Python<'_>, class: &str, message: String) -> PyErr {
+/// Instantiates one of the module's exception classes by name.
+pub fn raise_named(py: Python<'_>, class: &str, message: String) -> PyErr {
     match py
         .import("rotor_gym._core")
         .and_then(|m| m.getattr(class))
@@ -46,12 +53,12 @@ fn raise(py: Python<'_>, class: &str, message: String) -> PyErr {
 /// Maps a core error to the matching Python exception.
 pub fn to_py(err: RotorError) -> PyErr {
     Python::attach(|py| match err {
-        RotorError::File(e) => raise(py, "RotorFileError", e.to_string()),
+        RotorError::File(e) => raise_named(py, "RotorFileError", e.to_string()),
         RotorError::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
             PyFileNotFoundError::new_err(err.to_string())
         }
         RotorError::Io { .. } => PyOSError::new_err(err.to_string()),
         RotorError::UnknownPreset { .. } | RotorError::InvalidArgument { .. } => PyValueError::new_err(err.to_string()),
-        RotorError::Numerical { .. } => raise(py, "NumericalError", err.to_string()),
+        RotorError::Numerical { .. } => raise_named(py, "NumericalError", err.to_string()),
     })
 }

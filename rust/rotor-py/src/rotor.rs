@@ -13,7 +13,7 @@ use std::f64::consts::PI;
 /// A validated rotor model with its assembled matrices (immutable).
 #[pyclass(name = "Rotor", module = "rotor_gym._core", frozen)]
 pub struct PyRotor {
-    rotor: Rotor,
+    pub(crate) rotor: Rotor,
     matrices: GlobalMatrices,
 }
 

@@ -169,6 +169,9 @@ mod tests {
             assert!((f.penetration - re).abs() < 1e-15);
             assert!((f.sliding_velocity - (0.2 + 100.0 * 0.05)).abs() < 1e-12);
         }
+        let nan = tdb_force(&p, f64::NAN, 0.0, 0.0, 0.0, 0.0); // non-finite input: no panic
+        assert!(nan.penetration.is_nan() && nan.normal == 0.0);
+        let _ = tdb_force(&p, f64::INFINITY, 1e300, -1e300, f64::NAN, f64::NEG_INFINITY);
     }
 
     #[test]
@@ -217,6 +220,12 @@ mod tests {
                 }
             }
         }
+        // Separating fast at 0.1 µm: k_t r_e + c_t ṙ_e = 13 N − 3270 N < 0 is clamped (no adhesion),
+        // the Hunt–Crossley part r_e^p k_c (1 − 1.5 λ · 1 m/s) stays positive.
+        let f = force(&p, state(&p, 2.0, 1e-7, -1.0, 0.0), 0.0);
+        let hc = 2.02e9 * 1e-7_f64.powf(10.0 / 9.0) * (1.0 - 1.5 * 0.08);
+        assert!(f.normal == f.contact_normal && (f.normal / hc - 1.0).abs() < 1e-4);
+        assert!(f.fx * 2.0_f64.cos() + f.fy * 2.0_f64.sin() < 0.0);
     }
 
     #[test]

@@ -1,0 +1,109 @@
+"""``rotor-gym drop``: the rotor-drop scenario from the command line (table, JSON, plots)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+MATPLOTLIB_HINT = "install matplotlib (pip install 'rotor_gym[plot]')"
+
+
+def add_parser(sub: Any, rotor_help: str, finite_float: Callable[[str], float], missing: type[Exception]) -> None:
+    p = sub.add_parser(
+        "drop",
+        help="levitate on static currents, cut AMB power at t = 0, simulate the fall onto the TDBs",
+        description=(
+            "Rotor drop: the rotor starts levitated at the centre on static AMB currents, spinning at "
+            "--speed-hz; AMB power is cut at t = 0 and the fall and bouncing on the touchdown bearings "
+            "are simulated. Reports per TDB the peak force (magnitude, x, y) and impacts above 10 kN."
+        ),
+    )
+    p.add_argument("rotor", metavar="ROTOR_OR_PRESET", nargs="?", default="paper", help=rotor_help + " (default paper)")
+    p.add_argument("--speed-hz", type=finite_float, default=50.0, help="spin speed in Hz (default 50)")
+    p.add_argument("--unbalance-gmm", type=finite_float, default=0.0, help="unbalance at the rotor file's [unbalance] node, g mm (default 0)")
+    p.add_argument("--phase-deg", type=finite_float, default=0.0, help="unbalance phase in degrees (default 0)")
+    p.add_argument("--duration", type=finite_float, default=0.5, help="simulated time after the power loss, s (default 0.5)")
+    p.add_argument("--model", choices=["reduced", "full"], default="reduced",
+                   help="reduced (Craig-Bampton, fixed substeps; default) or full (full-order FE, adaptive)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--plot", metavar="DIR", default=None, help="write orbit and force plots into DIR (needs matplotlib)")
+    p.set_defaults(func=lambda args: run(args, missing))
+
+
+def run(args: argparse.Namespace, missing: type[Exception]) -> int:
+    from rotor_gym import Rotor, drop
+
+    if args.plot is not None and importlib.util.find_spec("matplotlib") is None:
+        raise missing(MATPLOTLIB_HINT)
+    rotor = Rotor.load(args.rotor)
+    result = drop(rotor, speed_hz=args.speed_hz, unbalance_gmm=args.unbalance_gmm, phase_deg=args.phase_deg,
+                  duration=args.duration, model=args.model)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(format_table(rotor, args, result))
+    if args.plot is not None:
+        for path in plot_drop(rotor, result, Path(args.plot)):
+            if not args.json:
+                print(f"wrote {path}")
+    return 1 if result.diverged else 0
+
+
+def format_table(rotor: Any, args: argparse.Namespace, result: Any) -> str:
+    lines = [
+        f"rotor drop: {rotor.name}, {args.speed_hz:g} Hz, unbalance {args.unbalance_gmm:g} g mm at {args.phase_deg:g} deg, "
+        f"{result.model} model",
+        f"{'TDB':<10} {'peak |F| [kN]':>14} {'peak Fx [kN]':>13} {'peak Fy [kN]':>13} {'impacts >10 kN':>15}",
+    ]
+    for name, t in result.tdb.items():
+        lines.append(f"{name:<10} {t['peak_force_n'] / 1e3:14.2f} {t['peak_fx_n'] / 1e3:13.2f} "
+                     f"{t['peak_fy_n'] / 1e3:13.2f} {t['impacts_over_10kn']:15d}")
+    rate = result.simulated_time_s / result.wall_time_s if result.wall_time_s > 0 else math.inf
+    lines.append(f"simulated {result.simulated_time_s:.3f} s in {result.wall_time_s:.2f} s wall "
+                 f"({rate:.2f}x real time, {result.steps} steps)")
+    if result.diverged:
+        lines.append(f"DIVERGED: {result.diverged}")
+    return "\n".join(lines)
+
+
+def plot_drop(rotor: Any, result: Any, directory: Path) -> list[Path]:
+    """Orbits inside the clearance circles, and force magnitude vs time, per TDB."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    directory.mkdir(parents=True, exist_ok=True)
+    tdbs = rotor.tdbs
+    trace = result.trace
+    fig = Figure(figsize=(4.0 * len(tdbs), 4.2), layout="constrained")
+    axes = fig.subplots(1, len(tdbs), squeeze=False)[0]
+    circle = np.linspace(0.0, 2.0 * np.pi, 361)
+    for ax, tdb, x, y in zip(axes, tdbs, trace["x_m"], trace["y_m"]):
+        c_mm = tdb["clearance"] * 1e3
+        ax.plot(c_mm * np.cos(circle), c_mm * np.sin(circle), "k-", lw=1.0, label="clearance")
+        ax.plot(np.asarray(x) * 1e3, np.asarray(y) * 1e3, lw=0.6)
+        ax.set_aspect("equal")
+        ax.set_title(tdb["name"])
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"Orbits at the TDBs: {rotor.name}")
+    orbit = directory / "orbits.png"
+    fig.savefig(orbit, dpi=150)
+
+    fig = Figure(figsize=(9.0, 2.4 * len(tdbs)), layout="constrained")
+    axes = fig.subplots(len(tdbs), 1, sharex=True, squeeze=False)[:, 0]
+    t = np.asarray(trace["time_s"])
+    for ax, tdb, f in zip(axes, tdbs, trace["force_n"]):
+        ax.plot(t, np.asarray(f) / 1e3, lw=0.7)
+        ax.axhline(10.0, color="0.5", ls=":", lw=0.8)
+        ax.set_ylabel(f"{tdb['name']}\n|F| [kN]")
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time after power loss [s]")
+    fig.suptitle("TDB reaction forces (sampled once per control period)")
+    forces = directory / "forces.png"
+    fig.savefig(forces, dpi=150)
+    return [orbit, forces]

@@ -1,0 +1,136 @@
+"""Time-domain simulation and the rotor-drop scenario (Python face of the Rust core)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from rotor_gym import _core
+from rotor_gym.rotor import Rotor
+
+Model = Literal["reduced", "full"]
+Fault = Literal["none", "power_loss", "controller_trip"]
+
+
+class Simulation:
+    """A rotor-AMB-TDB simulation at constant spin; one :meth:`step` is one control period.
+
+    Parameters (SI units; speeds in Hz):
+
+    ============== ========================================================================
+    rotor          a :class:`~rotor_gym.Rotor`
+    speed_hz       constant spin speed (Hz), default 0
+    model          ``"reduced"`` (Craig-Bampton, fixed substeps; default) or ``"full"``
+                   (full-order FE model, adaptive error-controlled steps)
+    modes          reduced model: fixed-interface modes (default 16)
+    substeps       reduced model: integration steps per control period (default 10)
+    tolerance      full model: local error bound per step on the TDB/AMB/sensor DoFs (m)
+    control_period AMB currents are held (zero-order hold) over it (s), default 1e-4 (10 kHz)
+    amb_model      ``"linear"`` (f = k_s x + k_i i, default) or ``"bias_flux"``
+    sensor_noise   standard deviation of sensor noise (m), default 0
+    seed           seed of the sensor noise
+    unbalance_gmm  None: the rotor file's [unbalance]; else magnitude (g mm) at its node
+    phase_deg      unbalance phase (deg) when ``unbalance_gmm`` is given
+    gravity        along -y (m/s^2), default 9.80665
+    ============== ========================================================================
+
+    A diverging integration raises :class:`rotor_gym.SimulationDiverged` and the simulation
+    stays stopped.
+    """
+
+    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: Model = "reduced", *, modes: int = 16,
+                 substeps: int = 10, tolerance: float = 1e-9, control_period: float = 1e-4,
+                 amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
+                 unbalance_gmm: float | None = None, phase_deg: float = 0.0, gravity: float = 9.80665):
+        self.rotor = rotor
+        self._sim = _core.Simulation(rotor._core, float(speed_hz), model, int(modes), int(substeps),
+                                     float(tolerance), float(control_period), amb_model, float(sensor_noise),
+                                     int(seed), None if unbalance_gmm is None else float(unbalance_gmm),
+                                     float(phase_deg), float(gravity))
+
+    def levitate_static(self) -> np.ndarray:
+        """Levitated at the centre on static currents (sensors read zero); returns the currents (A)."""
+        return self._sim.levitate_static()
+
+    def rest_on_tdbs(self) -> None:
+        """At rest on the TDBs with the AMBs unpowered (static equilibrium)."""
+        self._sim.rest_on_tdbs()
+
+    def set_currents(self, currents: Any) -> None:
+        """Control currents ``[AMB0 x, AMB0 y, AMB1 x, ...]`` (A); saturated at +-max_current and
+        held until the next call."""
+        self._sim.set_currents([float(c) for c in np.asarray(currents, dtype=float).ravel()])
+
+    @property
+    def fault(self) -> Fault:
+        """AMB fault mode: 'none', 'power_loss' (no AMB force) or 'controller_trip' (bias on,
+        control currents zero)."""
+        return self._sim.fault
+
+    @fault.setter
+    def fault(self, value: Fault) -> None:
+        self._sim.fault = value
+
+    def step(self, periods: int = 1) -> None:
+        """Advances ``periods`` control periods (GIL released)."""
+        self._sim.step(int(periods))
+
+    @property
+    def time(self) -> float:
+        return self._sim.time
+
+    @property
+    def steps(self) -> int:
+        """Integration steps taken so far."""
+        return self._sim.steps
+
+    @property
+    def currents(self) -> np.ndarray:
+        return self._sim.currents
+
+    def sensors(self) -> np.ndarray:
+        """Sensor signals ``[S0 x, S0 y, ...]`` (m)."""
+        return self._sim.sensors()
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Physical displacements and velocities of every DoF ([x, y, theta_x, theta_y] per node)."""
+        return self._sim.state()
+
+    def tdb_forces(self) -> list[dict[str, Any]]:
+        """Force of each TDB on the rotor now (N), penetration (m), sliding velocity (m/s)."""
+        return self._sim.tdb_forces()
+
+
+@dataclass(frozen=True)
+class DropResult:
+    """Outcome of :func:`drop`. ``to_dict()`` is the ``rotor-gym drop --json`` schema."""
+
+    tdb: dict[str, dict[str, float]]
+    simulated_time_s: float
+    wall_time_s: float
+    model: str
+    steps: int
+    static_currents_a: list[float]
+    diverged: str | None
+    trace: dict[str, Any] = field(repr=False)
+    """Per control period: ``time_s``; per TDB lists ``x_m``, ``y_m``, ``force_n``."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"tdb": self.tdb, "simulated_time_s": self.simulated_time_s, "wall_time_s": self.wall_time_s,
+                "model": self.model, "steps": self.steps, "static_currents_a": self.static_currents_a,
+                "diverged": self.diverged}
+
+
+def drop(rotor: Rotor, speed_hz: float = 50.0, unbalance_gmm: float = 0.0, phase_deg: float = 0.0,
+         duration: float = 0.5, model: Model = "reduced", *, modes: int = 16, substeps: int = 10,
+         tolerance: float = 1e-9, control_period: float = 1e-4) -> DropResult:
+    """Rotor drop: levitated on static AMB currents at ``speed_hz``, AMB power cut at t = 0,
+    then ``duration`` seconds of falling and bouncing on the TDBs. The unbalance (g mm) sits at
+    the rotor file's [unbalance] node."""
+    d = _core.drop(rotor._core, float(speed_hz), float(unbalance_gmm), float(phase_deg), float(duration), model,
+                   int(modes), int(substeps), float(tolerance), float(control_period))
+    tdb = {t.pop("name"): t for t in d["tdb"]}
+    return DropResult(tdb, d["simulated_time_s"], d["wall_time_s"], d["model"], d["steps"],
+                      d["static_currents_a"], d["diverged"], d["trace"])

@@ -1,0 +1,260 @@
+//! `Simulation` wrapper and the `drop` scenario. Options arrive already validated in type
+//! (floats, strings); the core validates values and the errors are mapped to Python.
+
+use crate::convert;
+use crate::errors::{raise_named, to_py};
+use crate::rotor::PyRotor;
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rotor_core::forces::amb::{AmbForceModel, FaultMode};
+use rotor_core::model::Unbalance;
+use rotor_core::scenario::drop::{run_drop, DropReport};
+use rotor_core::sim::{ModelKind, SimError, SimOptions, Simulation};
+use std::f64::consts::PI;
+use std::sync::Mutex;
+
+/// Options shared by `Simulation(...)` and `drop(...)`.
+#[allow(clippy::too_many_arguments)]
+fn options(
+    rotor: &PyRotor,
+    speed_hz: f64,
+    model: &str,
+    modes: usize,
+    substeps: usize,
+    tolerance: f64,
+    control_period: f64,
+    amb_model: &str,
+    sensor_noise: f64,
+    seed: u64,
+    unbalance_gmm: Option<f64>,
+    phase_deg: f64,
+    gravity: f64,
+) -> PyResult<SimOptions> {
+    if !speed_hz.is_finite() {
+        return Err(PyValueError::new_err(format!("speed_hz: expected a finite spin speed in Hz, got {speed_hz}")));
+    }
+    let model = match model {
+        "reduced" => ModelKind::Reduced { modes, substeps },
+        "full" => ModelKind::Full { tolerance },
+        other => return Err(PyValueError::new_err(format!("model: expected 'reduced' or 'full', got '{other}'"))),
+    };
+    let amb_model = match amb_model {
+        "linear" => AmbForceModel::Linear,
+        "bias_flux" => AmbForceModel::BiasFlux,
+        other => return Err(PyValueError::new_err(format!("amb_model: expected 'linear' or 'bias_flux', got '{other}'"))),
+    };
+    if !(gravity.is_finite() && gravity >= 0.0) {
+        return Err(PyValueError::new_err(format!("gravity: expected an acceleration in m/s^2, >= 0, got {gravity}")));
+    }
+    let file_unbalance = rotor.rotor.unbalance;
+    let unbalance = match unbalance_gmm {
+        // None: the rotor file's unbalance (if any), with the given phase only if one was asked for.
+        None => file_unbalance,
+        Some(g) if !(g.is_finite() && g >= 0.0) => {
+            return Err(PyValueError::new_err(format!("unbalance_gmm: expected an unbalance in g mm, >= 0, got {g}")));
+        }
+        Some(g) if g == 0.0 => None,
+        Some(g) => {
+            let node = file_unbalance.map(|u| u.node).ok_or_else(|| {
+                PyValueError::new_err("unbalance_gmm: the rotor file has no [unbalance] table to say at which node the unbalance sits")
+            })?;
+            if !phase_deg.is_finite() {
+                return Err(PyValueError::new_err(format!("phase_deg: expected a finite phase in degrees, got {phase_deg}")));
+            }
+            Some(Unbalance { node, magnitude: g * 1e-6, phase: phase_deg.to_radians() })
+        }
+    };
+    Ok(SimOptions {
+        spin: speed_hz * 2.0 * PI,
+        model,
+        control_period,
+        amb_model,
+        sensor_noise,
+        seed,
+        gravity,
+        unbalance,
+        ..SimOptions::default()
+    })
+}
+
+fn fault_from(name: &str) -> PyResult<FaultMode> {
+    match name {
+        "none" => Ok(FaultMode::None),
+        "power_loss" => Ok(FaultMode::PowerLoss),
+        "controller_trip" => Ok(FaultMode::ControllerTrip),
+        other => Err(PyValueError::new_err(format!("fault: expected 'none', 'power_loss' or 'controller_trip', got '{other}'"))),
+    }
+}
+
+fn fault_name(f: FaultMode) -> &'static str {
+    match f {
+        FaultMode::None => "none",
+        FaultMode::PowerLoss => "power_loss",
+        FaultMode::ControllerTrip => "controller_trip",
+    }
+}
+
+/// A time-domain simulation (one control period per `step`).
+#[pyclass(name = "Simulation", module = "rotor_gym._core")]
+pub struct PySimulation {
+    inner: Mutex<Simulation>,
+}
+
+impl PySimulation {
+    fn with<T>(&self, f: impl FnOnce(&mut Simulation) -> T) -> T {
+        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        f(&mut guard)
+    }
+}
+
+#[pymethods]
+impl PySimulation {
+    #[new]
+    #[pyo3(signature = (rotor, speed_hz = 0.0, model = "reduced", modes = 16, substeps = 10, tolerance = 1e-9,
+        control_period = 1e-4, amb_model = "linear", sensor_noise = 0.0, seed = 0, unbalance_gmm = None,
+        phase_deg = 0.0, gravity = 9.80665))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        rotor: &PyRotor,
+        speed_hz: f64,
+        model: &str,
+        modes: usize,
+        substeps: usize,
+        tolerance: f64,
+        control_period: f64,
+        amb_model: &str,
+        sensor_noise: f64,
+        seed: u64,
+        unbalance_gmm: Option<f64>,
+        phase_deg: f64,
+        gravity: f64,
+    ) -> PyResult<Self> {
+        let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)?;
+        let sim = Simulation::new(&rotor.rotor, o).map_err(to_py)?;
+        Ok(Self { inner: Mutex::new(sim) })
+    }
+
+    /// Levitated at the centre on static currents; returns the currents (A).
+    fn levitate_static<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let c = self.with(|s| s.levitate_static()).map_err(to_py)?;
+        Ok(convert::vector(py, c))
+    }
+
+    /// At rest on the TDBs, AMBs unpowered (static equilibrium).
+    fn rest_on_tdbs(&self) -> PyResult<()> {
+        self.with(|s| s.rest_on_tdbs()).map_err(to_py)
+    }
+
+    /// Control currents [AMB0 x, AMB0 y, ...] (A), saturated, held until the next call.
+    fn set_currents(&self, currents: Vec<f64>) -> PyResult<()> {
+        self.with(|s| s.set_currents(&currents)).map_err(to_py)
+    }
+
+    #[setter]
+    fn set_fault(&self, fault: &str) -> PyResult<()> {
+        let f = fault_from(fault)?;
+        self.with(|s| s.set_fault(f));
+        Ok(())
+    }
+
+    #[getter]
+    fn fault(&self) -> &'static str {
+        self.with(|s| fault_name(s.fault()))
+    }
+
+    /// Advances `periods` control periods with the GIL released. Raises SimulationDiverged.
+    #[pyo3(signature = (periods = 1))]
+    fn step(&self, py: Python<'_>, periods: usize) -> PyResult<()> {
+        let result = py.detach(|| self.with(|s| (0..periods).try_for_each(|_| s.step())));
+        result.map_err(|SimError::Diverged(m)| raise_named(py, "SimulationDiverged", format!("simulation diverged: {m}")))
+    }
+
+    #[getter]
+    fn time(&self) -> f64 {
+        self.with(|s| s.time())
+    }
+
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.with(|s| s.steps())
+    }
+
+    /// Saturated currents held (A).
+    #[getter]
+    fn currents<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        convert::vector(py, self.with(|s| s.currents().to_vec()))
+    }
+
+    /// Sensor signals [S0 x, S0 y, ...] (m), with noise if configured.
+    fn sensors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        convert::vector(py, self.with(|s| s.sensors()))
+    }
+
+    /// Physical displacements and velocities of every DoF (m, rad; m/s, rad/s).
+    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (q, v) = self.with(|s| s.physical_state());
+        (convert::vector(py, q.as_slice().to_vec()), convert::vector(py, v.as_slice().to_vec()))
+    }
+
+    /// Force of each TDB on the rotor now: list of dicts (name, fx, fy, normal, contact_normal,
+    /// friction, penetration, sliding_velocity), SI units.
+    fn tdb_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let (names, forces): (Vec<String>, Vec<_>) =
+            self.with(|s| (s.rotor().tdbs.iter().map(|t| t.name.clone()).collect(), s.tdb_forces().to_vec()));
+        let list = PyList::empty(py);
+        for (name, f) in names.iter().zip(forces) {
+            let d = PyDict::new(py);
+            d.set_item("name", name)?;
+            d.set_item("fx", f.fx)?;
+            d.set_item("fy", f.fy)?;
+            d.set_item("normal", f.normal)?;
+            d.set_item("contact_normal", f.contact_normal)?;
+            d.set_item("friction", f.friction)?;
+            d.set_item("penetration", f.penetration)?;
+            d.set_item("sliding_velocity", f.sliding_velocity)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+}
+
+fn report_dict<'py>(py: Python<'py>, r: &DropReport) -> PyResult<Bound<'py, PyDict>> {
+    let json = serde_json::to_string(r).expect("report serialises");
+    let d = py.import("json")?.call_method1("loads", (json,))?.cast_into::<PyDict>()?;
+    let trace = PyDict::new(py);
+    trace.set_item("time_s", convert::vector(py, r.trace.time_s.clone()))?;
+    for (key, series) in [("x_m", &r.trace.tdb_x_m), ("y_m", &r.trace.tdb_y_m), ("force_n", &r.trace.tdb_force_n)] {
+        let per_tdb = PyList::empty(py);
+        for s in series {
+            per_tdb.append(convert::vector(py, s.clone()))?;
+        }
+        trace.set_item(key, per_tdb)?;
+    }
+    d.set_item("trace", trace)?;
+    Ok(d)
+}
+
+/// Drop from static levitation at t = 0 (see rotor_gym.drop).
+#[pyfunction]
+#[pyo3(signature = (rotor, speed_hz = 50.0, unbalance_gmm = 0.0, phase_deg = 0.0, duration = 0.5, model = "reduced",
+    modes = 16, substeps = 10, tolerance = 1e-9, control_period = 1e-4))]
+#[allow(clippy::too_many_arguments)]
+pub fn drop<'py>(
+    py: Python<'py>,
+    rotor: &PyRotor,
+    speed_hz: f64,
+    unbalance_gmm: f64,
+    phase_deg: f64,
+    duration: f64,
+    model: &str,
+    modes: usize,
+    substeps: usize,
+    tolerance: f64,
+    control_period: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, "linear", 0.0, 0, Some(unbalance_gmm), phase_deg, 9.80665)?;
+    let report = py.detach(|| run_drop(&rotor.rotor, o, duration)).map_err(to_py)?;
+    report_dict(py, &report)
+}
