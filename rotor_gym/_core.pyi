@@ -42,8 +42,8 @@ class Rotor:
 class SimulationDiverged(NumericalError): ...
 
 class Simulation:
-    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: str = "reduced", modes: int = 16,
-                 substeps: int = 10, tolerance: float = 1e-9, control_period: float = 1e-4,
+    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: str = "reduced", modes: int | None = None,
+                 substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
                  amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
                  unbalance_gmm: float | None = None, phase_deg: float = 0.0,
                  gravity: float = 9.80665) -> None: ...
@@ -63,5 +63,5 @@ class Simulation:
     def tdb_forces(self) -> list[dict[str, Any]]: ...
 
 def drop(rotor: Rotor, speed_hz: float = 50.0, unbalance_gmm: float = 0.0, phase_deg: float = 0.0,
-         duration: float = 0.5, model: str = "reduced", modes: int = 16, substeps: int = 10,
-         tolerance: float = 1e-9, control_period: float = 1e-4) -> dict[str, Any]: ...
+         duration: float = 0.5, model: str = "reduced", modes: int | None = None, substeps: int | None = None,
+         tolerance: float | None = None, control_period: float = 1e-4) -> dict[str, Any]: ...

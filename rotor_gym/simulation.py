@@ -24,9 +24,10 @@ class Simulation:
     speed_hz       constant spin speed (Hz), default 0
     model          ``"reduced"`` (Craig-Bampton, fixed substeps; default) or ``"full"``
                    (full-order FE model, adaptive error-controlled steps)
-    modes          reduced model: fixed-interface modes (default 16)
-    substeps       reduced model: integration steps per control period (default 10)
-    tolerance      full model: local error bound per step on the TDB/AMB/sensor DoFs (m)
+    modes          reduced model: fixed-interface modes (None: the core default, 32)
+    substeps       reduced model: integration steps per control period (None: default, 10)
+    tolerance      full model: local error bound per step on the TDB/AMB/sensor DoFs
+                   (m; None: default, 1e-9)
     control_period AMB currents are held (zero-order hold) over it (s), default 1e-4 (10 kHz)
     amb_model      ``"linear"`` (f = k_s x + k_i i, default) or ``"bias_flux"``
     sensor_noise   standard deviation of sensor noise (m), default 0
@@ -40,13 +41,13 @@ class Simulation:
     stays stopped.
     """
 
-    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: Model = "reduced", *, modes: int = 16,
-                 substeps: int = 10, tolerance: float = 1e-9, control_period: float = 1e-4,
+    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: Model = "reduced", *, modes: int | None = None,
+                 substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
                  amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
                  unbalance_gmm: float | None = None, phase_deg: float = 0.0, gravity: float = 9.80665):
         self.rotor = rotor
-        self._sim = _core.Simulation(rotor._core, float(speed_hz), model, int(modes), int(substeps),
-                                     float(tolerance), float(control_period), amb_model, float(sensor_noise),
+        self._sim = _core.Simulation(rotor._core, float(speed_hz), model, modes, substeps,
+                                     tolerance, float(control_period), amb_model, float(sensor_noise),
                                      int(seed), None if unbalance_gmm is None else float(unbalance_gmm),
                                      float(phase_deg), float(gravity))
 
@@ -124,13 +125,13 @@ class DropResult:
 
 
 def drop(rotor: Rotor, speed_hz: float = 50.0, unbalance_gmm: float = 0.0, phase_deg: float = 0.0,
-         duration: float = 0.5, model: Model = "reduced", *, modes: int = 16, substeps: int = 10,
-         tolerance: float = 1e-9, control_period: float = 1e-4) -> DropResult:
+         duration: float = 0.5, model: Model = "reduced", *, modes: int | None = None, substeps: int | None = None,
+         tolerance: float | None = None, control_period: float = 1e-4) -> DropResult:
     """Rotor drop: levitated on static AMB currents at ``speed_hz``, AMB power cut at t = 0,
     then ``duration`` seconds of falling and bouncing on the TDBs. The unbalance (g mm) sits at
     the rotor file's [unbalance] node."""
     d = _core.drop(rotor._core, float(speed_hz), float(unbalance_gmm), float(phase_deg), float(duration), model,
-                   int(modes), int(substeps), float(tolerance), float(control_period))
+                   modes, substeps, tolerance, float(control_period))
     tdb = {t.pop("name"): t for t in d["tdb"]}
     return DropResult(tdb, d["simulated_time_s"], d["wall_time_s"], d["model"], d["steps"],
                       d["static_currents_a"], d["diverged"], d["trace"])

@@ -21,9 +21,9 @@ fn options(
     rotor: &PyRotor,
     speed_hz: f64,
     model: &str,
-    modes: usize,
-    substeps: usize,
-    tolerance: f64,
+    modes: Option<usize>,
+    substeps: Option<usize>,
+    tolerance: Option<f64>,
     control_period: f64,
     amb_model: &str,
     sensor_noise: f64,
@@ -35,9 +35,18 @@ fn options(
     if !speed_hz.is_finite() {
         return Err(PyValueError::new_err(format!("speed_hz: expected a finite spin speed in Hz, got {speed_hz}")));
     }
+    // Defaults (None) come from the core's ModelKind::REDUCED / ModelKind::FULL.
+    let (default_modes, default_substeps) = match ModelKind::REDUCED {
+        ModelKind::Reduced { modes, substeps } => (modes, substeps),
+        ModelKind::Full { .. } => unreachable!(),
+    };
+    let default_tolerance = match ModelKind::FULL {
+        ModelKind::Full { tolerance } => tolerance,
+        ModelKind::Reduced { .. } => unreachable!(),
+    };
     let model = match model {
-        "reduced" => ModelKind::Reduced { modes, substeps },
-        "full" => ModelKind::Full { tolerance },
+        "reduced" => ModelKind::Reduced { modes: modes.unwrap_or(default_modes), substeps: substeps.unwrap_or(default_substeps) },
+        "full" => ModelKind::Full { tolerance: tolerance.unwrap_or(default_tolerance) },
         other => return Err(PyValueError::new_err(format!("model: expected 'reduced' or 'full', got '{other}'"))),
     };
     let amb_model = match amb_model {
@@ -112,7 +121,7 @@ impl PySimulation {
 #[pymethods]
 impl PySimulation {
     #[new]
-    #[pyo3(signature = (rotor, speed_hz = 0.0, model = "reduced", modes = 16, substeps = 10, tolerance = 1e-9,
+    #[pyo3(signature = (rotor, speed_hz = 0.0, model = "reduced", modes = None, substeps = None, tolerance = None,
         control_period = 1e-4, amb_model = "linear", sensor_noise = 0.0, seed = 0, unbalance_gmm = None,
         phase_deg = 0.0, gravity = 9.80665))]
     #[allow(clippy::too_many_arguments)]
@@ -120,9 +129,9 @@ impl PySimulation {
         rotor: &PyRotor,
         speed_hz: f64,
         model: &str,
-        modes: usize,
-        substeps: usize,
-        tolerance: f64,
+        modes: Option<usize>,
+        substeps: Option<usize>,
+        tolerance: Option<f64>,
         control_period: f64,
         amb_model: &str,
         sensor_noise: f64,
@@ -239,7 +248,7 @@ fn report_dict<'py>(py: Python<'py>, r: &DropReport) -> PyResult<Bound<'py, PyDi
 /// Drop from static levitation at t = 0 (see rotor_gym.drop).
 #[pyfunction]
 #[pyo3(signature = (rotor, speed_hz = 50.0, unbalance_gmm = 0.0, phase_deg = 0.0, duration = 0.5, model = "reduced",
-    modes = 16, substeps = 10, tolerance = 1e-9, control_period = 1e-4))]
+    modes = None, substeps = None, tolerance = None, control_period = 1e-4))]
 #[allow(clippy::too_many_arguments)]
 pub fn drop<'py>(
     py: Python<'py>,
@@ -249,9 +258,9 @@ pub fn drop<'py>(
     phase_deg: f64,
     duration: f64,
     model: &str,
-    modes: usize,
-    substeps: usize,
-    tolerance: f64,
+    modes: Option<usize>,
+    substeps: Option<usize>,
+    tolerance: Option<f64>,
     control_period: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, "linear", 0.0, 0, Some(unbalance_gmm), phase_deg, 9.80665)?;

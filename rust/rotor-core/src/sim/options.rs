@@ -23,7 +23,7 @@ impl ModelKind {
     /// Default full-order reference: 1e-9 m local error per step.
     pub const FULL: ModelKind = ModelKind::Full { tolerance: 1e-9 };
     /// Default reduced model, chosen by the convergence study (docs/convergence.md).
-    pub const REDUCED: ModelKind = ModelKind::Reduced { modes: 16, substeps: 10 };
+    pub const REDUCED: ModelKind = ModelKind::Reduced { modes: 32, substeps: 10 };
 }
 
 /// Options of a [`super::Simulation`].

@@ -1,0 +1,186 @@
+//! Time-domain physics against independent references: statics, energy conservation, the
+//! frequency-domain unbalance response, reduced vs full model, divergence handling.
+
+use nalgebra::{Complex, DMatrix, DVector};
+use rotor_core::fe::assemble;
+use rotor_core::fe::dofs::{index, Dof};
+use rotor_core::forces::amb::FaultMode;
+use rotor_core::forces::loads::{gravity, STANDARD_GRAVITY};
+use rotor_core::model::{RayleighDamping, Unbalance};
+use rotor_core::presets;
+use rotor_core::scenario::drop::run_drop;
+use rotor_core::sim::hht::HhtParams;
+use rotor_core::sim::{ModelKind, SimError, SimOptions, Simulation};
+use std::f64::consts::PI;
+
+#[test]
+fn resting_on_tdbs_carries_the_weight_with_pinned_shares() {
+    let rotor = presets::load("paper").unwrap();
+    for model in [ModelKind::FULL, ModelKind::REDUCED] {
+        let mut sim = Simulation::new(&rotor, SimOptions { model, ..SimOptions::for_rotor(&rotor) }).unwrap();
+        sim.rest_on_tdbs().unwrap();
+        let weight = rotor.total_mass() * STANDARD_GRAVITY;
+        let fy: Vec<f64> = sim.tdb_forces().iter().map(|f| f.fy).collect();
+        let total: f64 = fy.iter().sum();
+        assert!((total - weight).abs() < 1e-3 * weight, "{model:?}: TDB forces {total} N vs weight {weight} N");
+        assert!(sim.tdb_forces().iter().all(|f| f.fx.abs() < 1e-6 * weight));
+
+        // Independent reference: the FE model pinned at the TDB nodes (x = 0, y = −c), reactions
+        // R = K q − f_g at the pinned DoFs.
+        let mats = assemble(&rotor);
+        let n = mats.mass.nrows();
+        let fg = gravity(&mats.mass, STANDARD_GRAVITY);
+        let pinned: Vec<usize> = rotor.tdbs.iter().flat_map(|t| [index(t.node, Dof::X), index(t.node, Dof::Y)]).collect();
+        let free: Vec<usize> = (0..n).filter(|i| !pinned.contains(i)).collect();
+        let mut q = DVector::zeros(n);
+        for t in &rotor.tdbs {
+            q[index(t.node, Dof::Y)] = -t.clearance;
+        }
+        let k = &mats.stiffness;
+        let kff = DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]);
+        let rhs = DVector::from_fn(free.len(), |i, _| fg[free[i]] - (0..n).map(|j| k[(free[i], j)] * q[j]).sum::<f64>());
+        let qf = kff.lu().solve(&rhs).unwrap();
+        for (i, &d) in free.iter().enumerate() {
+            q[d] = qf[i];
+        }
+        let reactions = k * &q - &fg;
+        for (i, t) in rotor.tdbs.iter().enumerate() {
+            let pinned_share = reactions[index(t.node, Dof::Y)] / weight;
+            let share = fy[i] / weight;
+            eprintln!("{model:?} {}: share {share:.5} pinned {pinned_share:.5}", t.name);
+            assert!((share - pinned_share).abs() < 0.01, "{model:?} {}: share {share:.4} vs pinned {pinned_share:.4}", t.name);
+        }
+    }
+}
+
+/// Undamped, frictionless rotor without AMBs dropped from the centre: total energy
+/// ½ vᵀMv + ½ qᵀKq − f_gᵀq + contact potential stays constant over the bounces (trapezoidal
+/// rule, α = 0, which conserves energy for linear systems).
+#[test]
+fn undamped_frictionless_drop_conserves_energy() {
+    let mut rotor = presets::load("paper").unwrap();
+    rotor.damping = RayleighDamping { alpha: 0.0, beta: 0.0 };
+    for t in &mut rotor.tdbs {
+        t.support_damping = 0.0;
+        t.contact_parameter = 0.0;
+        t.friction_dynamic = 0.0;
+        t.friction_static = 0.0;
+    }
+    let options = SimOptions {
+        model: ModelKind::Reduced { modes: 24, substeps: 20 },
+        hht: HhtParams { alpha: 0.0, ..HhtParams::default() },
+        ..SimOptions::default()
+    };
+    let mut sim = Simulation::new(&rotor, options).unwrap();
+    sim.set_fault(FaultMode::PowerLoss);
+    let energy = |sim: &Simulation| {
+        let s = sim.structure();
+        let (q, v) = sim.generalised_state();
+        let kinetic = 0.5 * (v.transpose() * &s.mass * v)[(0, 0)];
+        let strain = 0.5 * (q.transpose() * &s.stiffness * q)[(0, 0)];
+        let potential = -(s.gravity.transpose() * q)[(0, 0)];
+        let contact: f64 = sim
+            .tdb_forces()
+            .iter()
+            .zip(&sim.rotor().tdbs)
+            .map(|(f, t)| {
+                let r = f.penetration.max(0.0);
+                0.5 * t.support_stiffness * r * r + t.contact_stiffness * r.powf(t.contact_exponent + 1.0) / (t.contact_exponent + 1.0)
+            })
+            .sum();
+        kinetic + strain + potential + contact
+    };
+    // Reference scale: the energy released by the fall through the clearance, m g c.
+    let scale = rotor.total_mass() * STANDARD_GRAVITY * rotor.tdbs[0].clearance;
+    let e0 = energy(&sim);
+    let mut max_dev: f64 = 0.0;
+    let mut peak = 0.0f64;
+    for _ in 0..600 {
+        sim.step().unwrap();
+        max_dev = max_dev.max((energy(&sim) - e0).abs());
+        peak = peak.max(sim.tdb_forces().iter().map(|f| f.fx.hypot(f.fy)).fold(0.0, f64::max));
+    }
+    eprintln!("energy drift {max_dev:e} J of m g c = {scale:e} J, peak force {peak:.0} N");
+    assert!(peak > 5e3, "the rotor must have hit the TDBs (peak {peak} N)");
+    assert!(max_dev < 5e-3 * scale, "energy drift {max_dev:e} J vs m g c = {scale:e} J");
+}
+
+/// Linear supported rotor (ROSS example, no AMB/TDB) with unbalance: the steady-state orbit at
+/// the unbalance node equals the frequency-domain solution (K − ω²M + jω(C + ωG))⁻¹ F.
+#[test]
+fn unbalance_response_equals_frequency_domain_solution() {
+    let mut rotor = presets::load("ross-example").unwrap();
+    let unbalance = Unbalance { node: 7, magnitude: 1e-4, phase: 0.3 };
+    rotor.unbalance = Some(unbalance);
+    let w = 2.0 * PI * 60.0;
+    let options = SimOptions { spin: w, model: ModelKind::FULL, gravity: 0.0, unbalance: Some(unbalance), ..SimOptions::default() };
+    let mut sim = Simulation::new(&rotor, options).unwrap();
+    let periods_per_rev = (1.0 / 60.0 / 1e-4) as usize; // ≈ 167 control periods per revolution
+    for _ in 0..3000 {
+        sim.step().unwrap(); // 0.3 s: transients decay (ζ ≈ 0.08 at 82 Hz: e^{-12})
+    }
+    let (ix, iy) = (index(7, Dof::X), index(7, Dof::Y));
+    let (mut max_x, mut max_y) = (0.0f64, 0.0f64);
+    for _ in 0..(2 * periods_per_rev) {
+        sim.step().unwrap();
+        let (q, _) = sim.physical_state();
+        max_x = max_x.max(q[ix].abs());
+        max_y = max_y.max(q[iy].abs());
+    }
+    let mats = assemble(&rotor);
+    let n = mats.mass.nrows();
+    let c = |re: f64| Complex::new(re, 0.0);
+    let dyn_stiffness = DMatrix::from_fn(n, n, |i, j| {
+        c(mats.stiffness[(i, j)] - w * w * mats.mass[(i, j)]) + Complex::new(0.0, w) * c(mats.damping[(i, j)] + w * mats.gyroscopic[(i, j)])
+    });
+    // f = m e ω² (cos(ωt+θ), sin(ωt+θ)) = Re(F e^{jωt}), F_x = m e ω² e^{jθ}, F_y = −j F_x.
+    let amp = unbalance.magnitude * w * w;
+    let mut f = DVector::from_element(n, c(0.0));
+    f[ix] = Complex::from_polar(amp, unbalance.phase);
+    f[iy] = Complex::from_polar(amp, unbalance.phase - PI / 2.0);
+    let x = dyn_stiffness.lu().solve(&f).unwrap();
+    let (ref_x, ref_y) = (x[ix].norm(), x[iy].norm());
+    // Sampled once per control period (≈ 2.2° of rotation): the sampled maximum is within
+    // 1 − cos(1.1°) = 2e-4 of the true amplitude.
+    eprintln!("unbalance response x {max_x:e} vs {ref_x:e}, y {max_y:e} vs {ref_y:e}");
+    assert!((max_x - ref_x).abs() < 5e-3 * ref_x, "x amplitude {max_x:e} vs {ref_x:e}");
+    assert!((max_y - ref_y).abs() < 5e-3 * ref_y, "y amplitude {max_y:e} vs {ref_y:e}");
+}
+
+#[test]
+fn reduced_model_matches_full_model_on_the_50_hz_drop() {
+    let rotor = presets::load("paper").unwrap();
+    let base = SimOptions { spin: 2.0 * PI * 50.0, unbalance: None, ..SimOptions::default() };
+    let duration = 0.1;
+    let full = run_drop(&rotor, SimOptions { model: ModelKind::FULL, ..base.clone() }, duration).unwrap();
+    let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, ..base }, duration).unwrap();
+    for (f, r) in full.tdb.iter().zip(&reduced.tdb) {
+        eprintln!("{}: full {:.1} N {} impacts, reduced {:.1} N {} impacts", f.name, f.peak_force_n, f.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
+        assert!((r.peak_force_n - f.peak_force_n).abs() <= 0.02 * f.peak_force_n, "{}: reduced {} N vs full {} N", f.name, r.peak_force_n, f.peak_force_n);
+        assert_eq!(r.impacts_over_10kn, f.impacts_over_10kn, "{}: impacts", f.name);
+    }
+    assert!(full.tdb.iter().any(|t| t.impacts_over_10kn > 0), "the drop must produce impacts above 10 kN");
+}
+
+#[test]
+fn divergence_stops_the_simulation_with_finite_output() {
+    let rotor = presets::load("paper").unwrap();
+    // 10 kg m of unbalance at 150 Hz: ~9 MN of rotating force, far beyond what the TDBs hold.
+    let huge = Unbalance { node: 75, magnitude: 10.0, phase: 0.0 };
+    let options = SimOptions { spin: 2.0 * PI * 150.0, unbalance: Some(huge), ..SimOptions::for_rotor(&rotor) };
+    let mut sim = Simulation::new(&rotor, options).unwrap();
+    sim.set_fault(FaultMode::PowerLoss);
+    let mut error = None;
+    for _ in 0..2000 {
+        if let Err(e) = sim.step() {
+            error = Some(e);
+            break;
+        }
+    }
+    let SimError::Diverged(message) = error.expect("the simulation must report divergence");
+    assert!(message.contains("penetration") || message.contains("non-finite") || message.contains("Newton"), "{message}");
+    assert!(sim.step().is_err(), "a diverged simulation stays stopped");
+    assert!(sim.sensors().iter().all(|v| v.is_finite()));
+    let (q, v) = sim.physical_state();
+    assert!(q.iter().chain(v.iter()).all(|x| x.is_finite()));
+}
