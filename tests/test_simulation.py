@@ -1,0 +1,133 @@
+"""Simulation and drop API through Python: schema, physics sanity against closed-form values,
+errors that name the argument, divergence surfaced as an exception with finite state."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import rotor_gym as rg
+from rotor_gym.cli import main
+
+G = 9.80665
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return rg.Rotor.preset("paper")
+
+
+def test_static_levitation_currents_carry_the_weight(paper):
+    sim = rg.Simulation(paper, speed_hz=50.0, unbalance_gmm=0.0)
+    currents = sim.levitate_static()
+    ki = np.array([a["current_stiffness"] for a in paper.ambs])
+    ks = np.array([a["displacement_stiffness"] for a in paper.ambs])
+    # Vertical AMB forces k_i i_y + k_s y_a balance the weight; sensors read zero.
+    q, v = sim.state()
+    y_act = np.array([q[4 * a["node"] + 1] for a in paper.ambs])
+    vertical = ki * currents[1::2] + ks * y_act
+    assert vertical.sum() == pytest.approx(paper.total_mass * G, rel=1e-9)
+    np.testing.assert_allclose(currents[0::2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(sim.sensors(), 0.0, atol=1e-12)
+    assert np.all(v == 0.0)
+    # An equilibrium (open-loop unstable, but exact): 1 ms later the rotor has not moved.
+    sim.step(10)
+    assert np.abs(sim.sensors()).max() < 1e-9
+
+
+def test_free_fall_until_first_touch(paper):
+    """After the power loss the rotor falls freely: y(t) = -g t^2 / 2 at the TDB nodes until
+    contact (0.2 mm clearance: t = sqrt(2 c / g) = 6.39 ms)."""
+    sim = rg.Simulation(paper, speed_hz=0.0, unbalance_gmm=0.0)
+    sim.levitate_static()
+    sim.fault = "power_loss"
+    assert sim.fault == "power_loss"
+    sim.step(40)  # 4 ms, before contact
+    t = sim.time
+    y = [f["penetration"] for f in sim.tdb_forces()]
+    # Starting from a bent static shape the fall is rigid to first order: penetration = |y| - c.
+    for f, tdb in zip(sim.tdb_forces(), paper.tdbs):
+        assert f["fx"] == 0.0 and f["fy"] == 0.0
+    q, _ = sim.state()
+    for tdb in paper.tdbs:
+        y_node = q[4 * tdb["node"] + 1]
+        assert y_node == pytest.approx(-0.5 * G * t * t, rel=0.05), tdb["name"]
+    assert all(p < 0 for p in y)
+
+
+def test_drop_result_schema_and_physics(paper):
+    d = rg.drop(paper, speed_hz=50.0, duration=0.05)
+    assert set(d.to_dict()) == {"tdb", "simulated_time_s", "wall_time_s", "model", "steps", "static_currents_a", "diverged"}
+    assert set(d.tdb) == {"TDB-CD1", "TDB-CD2", "TDB-ES"}
+    for t in d.tdb.values():
+        assert set(t) == {"peak_force_n", "peak_fx_n", "peak_fy_n", "impacts_over_10kn"}
+        assert t["peak_force_n"] >= max(t["peak_fx_n"], t["peak_fy_n"]) - 1e-9
+    # A 0.2 mm drop of a 388 kg rotor loads every TDB far beyond its static share.
+    weight = paper.total_mass * G
+    assert max(t["peak_force_n"] for t in d.tdb.values()) > weight
+    assert d.simulated_time_s == pytest.approx(0.05)
+    assert d.diverged is None
+    assert len(d.trace["time_s"]) == len(d.trace["force_n"][0]) == 501
+    assert all(np.isfinite(x).all() for x in d.trace["x_m"])
+
+
+def test_cli_drop_json(capsys):
+    assert main(["drop", "--duration", "0.02", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) >= {"tdb", "simulated_time_s", "wall_time_s", "model", "steps"}
+    assert data["model"] == "reduced"
+    assert set(data["tdb"]["TDB-CD2"]) == {"peak_force_n", "peak_fx_n", "peak_fy_n", "impacts_over_10kn"}
+
+
+def test_cli_drop_plots(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    assert main(["drop", "paper", "--duration", "0.02", "--plot", str(tmp_path)]) == 0
+    assert (tmp_path / "orbits.png").stat().st_size > 1000
+    assert (tmp_path / "forces.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"model": "medium"}, "model"),
+        ({"amb_model": "strong"}, "amb_model"),
+        ({"speed_hz": math.nan}, "speed_hz"),
+        ({"unbalance_gmm": -1.0}, "unbalance_gmm"),
+        ({"control_period": 0.0}, "control_period"),
+        ({"substeps": 0}, "substeps"),
+        ({"sensor_noise": -1e-6}, "sensor_noise"),
+        ({"amb_model": "bias_flux"}, "amb_model"),  # paper preset has no air_gap / bias_current
+    ],
+)
+def test_bad_options_name_the_argument(paper, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        rg.Simulation(paper, **kwargs)
+
+
+def test_currents_are_checked_and_saturated(paper):
+    sim = rg.Simulation(paper)
+    with pytest.raises(ValueError, match="currents"):
+        sim.set_currents([1.0, 2.0])
+    i_max = paper.ambs[0]["max_current"]
+    sim.set_currents([1e3, -1e3, 0.0, 0.0, math.nan, 0.0])
+    np.testing.assert_array_equal(sim.currents, [i_max, -i_max, 0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="fault"):
+        sim.fault = "meltdown"
+
+
+def test_divergence_raises_and_keeps_finite_state():
+    text = rg.Rotor.preset_path("paper").read_text().replace("magnitude = 5.0e-4", "magnitude = 10.0")
+    rotor = rg.Rotor.from_toml_str(text, "huge-unbalance")
+    sim = rg.Simulation(rotor, speed_hz=150.0)
+    sim.fault = "power_loss"
+    with pytest.raises(rg.SimulationDiverged, match="diverged"):
+        sim.step(2000)
+    assert isinstance(rg.SimulationDiverged("x"), rg.RotorGymError)
+    with pytest.raises(rg.SimulationDiverged):
+        sim.step()
+    assert np.isfinite(sim.sensors()).all()
+    q, v = sim.state()
+    assert np.isfinite(q).all() and np.isfinite(v).all()
