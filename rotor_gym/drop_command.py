@@ -81,7 +81,7 @@ def plot_drop(rotor: Any, result: Any, directory: Path) -> list[Path]:
     fig = Figure(figsize=(4.0 * len(tdbs), 4.2), layout="constrained")
     axes = fig.subplots(1, len(tdbs), squeeze=False)[0]
     circle = np.linspace(0.0, 2.0 * np.pi, 361)
-    for ax, tdb, x, y in zip(axes, tdbs, trace["x_m"], trace["y_m"]):
+    for ax, tdb, x, y in zip(axes, tdbs, trace["tdb_x_m"].T, trace["tdb_y_m"].T):
         c_mm = tdb["clearance"] * 1e3
         ax.plot(c_mm * np.cos(circle), c_mm * np.sin(circle), "k-", lw=1.0, label="clearance")
         ax.plot(np.asarray(x) * 1e3, np.asarray(y) * 1e3, lw=0.6)
@@ -97,7 +97,7 @@ def plot_drop(rotor: Any, result: Any, directory: Path) -> list[Path]:
     fig = Figure(figsize=(9.0, 2.4 * len(tdbs)), layout="constrained")
     axes = fig.subplots(len(tdbs), 1, sharex=True, squeeze=False)[:, 0]
     t = np.asarray(trace["time_s"])
-    for ax, tdb, f in zip(axes, tdbs, trace["force_n"]):
+    for ax, tdb, f in zip(axes, tdbs, np.hypot(trace["tdb_fx_n"], trace["tdb_fy_n"]).T):
         ax.plot(t, np.asarray(f) / 1e3, lw=0.7)
         ax.axhline(10.0, color="0.5", ls=":", lw=0.8)
         ax.set_ylabel(f"{tdb['name']}\n|F| [kN]")

@@ -78,6 +78,12 @@ class Simulation:
         """Advances ``periods`` control periods (GIL released)."""
         self._sim.step(int(periods))
 
+    def run(self, periods: int) -> dict[str, np.ndarray]:
+        """Runs ``periods`` control periods with the currents held and returns the recording:
+        ``time_s`` (N,), ``sensors_m`` and ``currents_a`` (N, 2 n_amb), ``tdb_x_m``, ``tdb_y_m``,
+        ``tdb_fx_n``, ``tdb_fy_n``, ``tdb_penetration_m`` (N, n_tdb); N = periods + 1."""
+        return self._sim.run(int(periods))
+
     @property
     def time(self) -> float:
         return self._sim.time
@@ -116,7 +122,7 @@ class DropResult:
     static_currents_a: list[float]
     diverged: str | None
     trace: dict[str, Any] = field(repr=False)
-    """Per control period: ``time_s``; per TDB lists ``x_m``, ``y_m``, ``force_n``."""
+    """Recording from the power loss on, once per control period (see :meth:`Simulation.run`)."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"tdb": self.tdb, "simulated_time_s": self.simulated_time_s, "wall_time_s": self.wall_time_s,

@@ -70,8 +70,13 @@ def test_drop_result_schema_and_physics(paper):
     assert max(t["peak_force_n"] for t in d.tdb.values()) > weight
     assert d.simulated_time_s == pytest.approx(0.05)
     assert d.diverged is None
-    assert len(d.trace["time_s"]) == len(d.trace["force_n"][0]) == 501
-    assert all(np.isfinite(x).all() for x in d.trace["x_m"])
+    assert d.trace["time_s"].shape == (501,)
+    assert d.trace["tdb_fx_n"].shape == d.trace["tdb_penetration_m"].shape == (501, 3)
+    assert all(np.isfinite(d.trace[k]).all() for k in d.trace)
+    # The recorded peak (once per period) cannot exceed the peak seen at every step.
+    sampled = np.hypot(d.trace["tdb_fx_n"], d.trace["tdb_fy_n"]).max(axis=0)
+    for i, t in enumerate(d.tdb.values()):
+        assert sampled[i] <= t["peak_force_n"] + 1e-9
 
 
 def test_cli_drop_json(capsys):
@@ -131,3 +136,17 @@ def test_divergence_raises_and_keeps_finite_state():
     assert np.isfinite(sim.sensors()).all()
     q, v = sim.state()
     assert np.isfinite(q).all() and np.isfinite(v).all()
+
+
+def test_run_records_every_period(paper):
+    sim = rg.Simulation(paper, speed_hz=50.0, unbalance_gmm=0.0)
+    sim.levitate_static()
+    sim.fault = "power_loss"
+    rec = sim.run(100)
+    assert rec["time_s"].shape == (101,)
+    np.testing.assert_allclose(np.diff(rec["time_s"]), 1e-4, rtol=1e-9)
+    assert rec["sensors_m"].shape == rec["currents_a"].shape == (101, 6)
+    assert rec["tdb_penetration_m"].shape == (101, 3)
+    # Free fall at first: penetration starts at -c and grows; contact within 10 ms.
+    assert rec["tdb_penetration_m"][0] == pytest.approx([-2e-4] * 3, abs=1e-6)
+    assert (rec["tdb_penetration_m"][-1] > -1e-5).any()

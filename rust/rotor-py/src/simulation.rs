@@ -11,7 +11,7 @@ use pyo3::types::{PyDict, PyList};
 use rotor_core::forces::amb::{AmbForceModel, FaultMode};
 use rotor_core::model::Unbalance;
 use rotor_core::scenario::drop::{run_drop, DropReport};
-use rotor_core::sim::{ModelKind, SimError, SimOptions, Simulation};
+use rotor_core::sim::{ModelKind, Recording, SimError, SimOptions, Simulation};
 use std::f64::consts::PI;
 use std::sync::Mutex;
 
@@ -180,6 +180,17 @@ impl PySimulation {
         result.map_err(|SimError::Diverged(m)| raise_named(py, "SimulationDiverged", format!("simulation diverged: {m}")))
     }
 
+    /// Runs `periods` control periods (GIL released) and returns the recording: dict of arrays
+    /// time_s (N,), sensors_m, currents_a (N, 2 n_amb), tdb_x_m, tdb_y_m, tdb_fx_n, tdb_fy_n,
+    /// tdb_penetration_m (N, n_tdb), N = periods + 1. Raises SimulationDiverged.
+    fn run<'py>(&self, py: Python<'py>, periods: usize) -> PyResult<Bound<'py, PyDict>> {
+        let (rec, error) = py.detach(|| self.with(|s| s.run_recorded(periods)));
+        if let Some(SimError::Diverged(m)) = error {
+            return Err(raise_named(py, "SimulationDiverged", format!("simulation diverged at t = {:.6} s: {m}", rec.time_s.last().copied().unwrap_or(0.0))));
+        }
+        recording_dict(py, &rec)
+    }
+
     #[getter]
     fn time(&self) -> f64 {
         self.with(|s| s.time())
@@ -229,19 +240,28 @@ impl PySimulation {
     }
 }
 
+/// Recording → dict of fresh 2-D arrays (samples × channels) plus `time_s`.
+fn recording_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("time_s", convert::vector(py, r.time_s.clone()))?;
+    for (key, rows) in [
+        ("sensors_m", &r.sensors_m),
+        ("currents_a", &r.currents_a),
+        ("tdb_x_m", &r.tdb_x_m),
+        ("tdb_y_m", &r.tdb_y_m),
+        ("tdb_fx_n", &r.tdb_fx_n),
+        ("tdb_fy_n", &r.tdb_fy_n),
+        ("tdb_penetration_m", &r.tdb_penetration_m),
+    ] {
+        d.set_item(key, convert::rows(py, rows))?;
+    }
+    Ok(d)
+}
+
 fn report_dict<'py>(py: Python<'py>, r: &DropReport) -> PyResult<Bound<'py, PyDict>> {
     let json = serde_json::to_string(r).expect("report serialises");
     let d = py.import("json")?.call_method1("loads", (json,))?.cast_into::<PyDict>()?;
-    let trace = PyDict::new(py);
-    trace.set_item("time_s", convert::vector(py, r.trace.time_s.clone()))?;
-    for (key, series) in [("x_m", &r.trace.tdb_x_m), ("y_m", &r.trace.tdb_y_m), ("force_n", &r.trace.tdb_force_n)] {
-        let per_tdb = PyList::empty(py);
-        for s in series {
-            per_tdb.append(convert::vector(py, s.clone()))?;
-        }
-        trace.set_item(key, per_tdb)?;
-    }
-    d.set_item("trace", trace)?;
+    d.set_item("trace", recording_dict(py, &r.trace)?)?;
     Ok(d)
 }
 

@@ -3,9 +3,8 @@
 
 use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
-use crate::forces::tdb::TdbForce;
 use crate::model::Rotor;
-use crate::sim::{SimError, SimOptions, Simulation, TdbStats};
+use crate::sim::{Recording, SimError, SimOptions, Simulation, TdbStats};
 use serde::Serialize;
 
 /// Peak loads of one TDB over the drop.
@@ -16,17 +15,6 @@ pub struct TdbReport {
     pub peak_fx_n: f64,
     pub peak_fy_n: f64,
     pub impacts_over_10kn: u32,
-}
-
-/// Time series sampled once per control period.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct DropTrace {
-    pub time_s: Vec<f64>,
-    /// Per TDB: displacement x, y (m) at the TDB node.
-    pub tdb_x_m: Vec<Vec<f64>>,
-    pub tdb_y_m: Vec<Vec<f64>>,
-    /// Per TDB: force magnitude on the rotor (N).
-    pub tdb_force_n: Vec<Vec<f64>>,
 }
 
 /// Outcome of a drop.
@@ -41,8 +29,9 @@ pub struct DropReport {
     pub static_currents_a: Vec<f64>,
     /// Set if the simulation diverged (the report then covers the time until divergence).
     pub diverged: Option<String>,
+    /// Time series, once per control period from the power loss on.
     #[serde(skip)]
-    pub trace: DropTrace,
+    pub trace: Recording,
 }
 
 fn tdb_reports(rotor: &Rotor, stats: &[TdbStats]) -> Vec<TdbReport> {
@@ -60,21 +49,6 @@ fn tdb_reports(rotor: &Rotor, stats: &[TdbStats]) -> Vec<TdbReport> {
         .collect()
 }
 
-fn record(trace: &mut DropTrace, sim: &Simulation) {
-    trace.time_s.push(sim.time());
-    let u = sim.local_displacements();
-    let o = sim.local_dofs().tdb;
-    for (i, f) in sim.tdb_forces().iter().enumerate() {
-        trace.tdb_x_m[i].push(u[o + 2 * i]);
-        trace.tdb_y_m[i].push(u[o + 2 * i + 1]);
-        trace.tdb_force_n[i].push(magnitude(f));
-    }
-}
-
-fn magnitude(f: &TdbForce) -> f64 {
-    f.fx.hypot(f.fy)
-}
-
 /// Runs a drop of `duration` seconds.
 pub fn run_drop(rotor: &Rotor, options: SimOptions, duration: f64) -> Result<DropReport, RotorError> {
     if !(duration.is_finite() && duration > 0.0) {
@@ -90,17 +64,8 @@ pub fn run_drop(rotor: &Rotor, options: SimOptions, duration: f64) -> Result<Dro
     sim.set_fault(FaultMode::PowerLoss);
     sim.reset_stats();
     let periods = (duration / sim.options().control_period).round().max(1.0) as usize;
-    let n_tdb = rotor.tdbs.len();
-    let mut trace = DropTrace { tdb_x_m: vec![Vec::new(); n_tdb], tdb_y_m: vec![Vec::new(); n_tdb], tdb_force_n: vec![Vec::new(); n_tdb], ..Default::default() };
-    record(&mut trace, &sim);
-    let mut diverged = None;
-    for _ in 0..periods {
-        if let Err(SimError::Diverged(m)) = sim.step() {
-            diverged = Some(m);
-            break;
-        }
-        record(&mut trace, &sim);
-    }
+    let (trace, error) = sim.run_recorded(periods);
+    let diverged = error.map(|SimError::Diverged(m)| m);
     Ok(DropReport {
         tdb: tdb_reports(sim.rotor(), sim.tdb_stats()),
         simulated_time_s: sim.time(),

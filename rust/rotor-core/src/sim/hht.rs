@@ -197,11 +197,15 @@ impl Hht {
                     w[i] = w_pred[i] + kw * (u[i] - u_pred[i]);
                 }
             };
-            let mut converged = false;
+            // Out of contact the forces vanish at the linear prediction u⁰, which then solves
+            // g(u) = 0 exactly: skip the Jacobian.
+            velocities(&u, &mut w);
+            forces.nonlinear(u.as_slice(), &w, &mut f);
+            let mut converged = f.iter().all(|&x| x == 0.0);
             let mut fp = vec![0.0; n_nl];
             let mut up = vec![0.0; n_nl];
             let mut wp = vec![0.0; n_nl];
-            while iterations < max_it {
+            while !converged && iterations < max_it {
                 iterations += 1;
                 velocities(&u, &mut w);
                 forces.nonlinear(u.as_slice(), &w, &mut f);

@@ -4,9 +4,11 @@
 mod equilibrium;
 pub mod hht;
 pub mod options;
+mod recording;
 pub mod reduction;
 mod simulation;
 pub mod structure;
 
 pub use options::{ModelKind, SimOptions};
+pub use recording::Recording;
 pub use simulation::{SimError, Simulation, TdbStats};

@@ -1,0 +1,65 @@
+//! Time series of a simulation, sampled once per control period.
+
+use super::simulation::{SimError, Simulation};
+use serde::Serialize;
+
+/// Samples at t₀ and after every control period. Per-TDB and per-sensor series are stored
+/// row by row: `tdb_fx[k][i]` is TDB i at sample k.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Recording {
+    pub time_s: Vec<f64>,
+    /// Sensor signals `[S₀ x, S₀ y, …]` (m), with noise if configured.
+    pub sensors_m: Vec<Vec<f64>>,
+    /// Currents held (A).
+    pub currents_a: Vec<Vec<f64>>,
+    /// TDB node displacement x, y (m).
+    pub tdb_x_m: Vec<Vec<f64>>,
+    pub tdb_y_m: Vec<Vec<f64>>,
+    /// Force of each TDB on the rotor (N).
+    pub tdb_fx_n: Vec<Vec<f64>>,
+    pub tdb_fy_n: Vec<Vec<f64>>,
+    /// Penetration r_e = |r| − c (m).
+    pub tdb_penetration_m: Vec<Vec<f64>>,
+}
+
+impl Recording {
+    /// Appends the current state of `sim`.
+    pub fn sample(&mut self, sim: &mut Simulation) {
+        self.time_s.push(sim.time());
+        self.sensors_m.push(sim.sensors());
+        self.currents_a.push(sim.currents().to_vec());
+        let u = sim.local_displacements();
+        let o = sim.local_dofs().tdb;
+        let n = sim.tdb_forces().len();
+        self.tdb_x_m.push((0..n).map(|i| u[o + 2 * i]).collect());
+        self.tdb_y_m.push((0..n).map(|i| u[o + 2 * i + 1]).collect());
+        let f = sim.tdb_forces();
+        self.tdb_fx_n.push(f.iter().map(|f| f.fx).collect());
+        self.tdb_fy_n.push(f.iter().map(|f| f.fy).collect());
+        self.tdb_penetration_m.push(f.iter().map(|f| f.penetration).collect());
+    }
+
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+}
+
+impl Simulation {
+    /// Runs `periods` control periods with the currents held, recording the initial state and
+    /// every period. Stops early at a divergence and returns what was recorded with the error.
+    pub fn run_recorded(&mut self, periods: usize) -> (Recording, Option<SimError>) {
+        let mut rec = Recording::default();
+        rec.sample(self);
+        for _ in 0..periods {
+            if let Err(e) = self.step() {
+                return (rec, Some(e));
+            }
+            rec.sample(self);
+        }
+        (rec, None)
+    }
+}
