@@ -23,6 +23,9 @@ use nalgebra::{DMatrix, DVector};
 use std::collections::HashMap;
 
 /// Forces acting at the local DoFs, supplied by the simulation.
+///
+/// The nonlinear forces must be block-diagonal in consecutive pairs of DoFs: F[2k], F[2k+1]
+/// depend only on u, w at 2k and 2k+1 (the x, y DoFs of one TDB or AMB node).
 pub trait LocalForces {
     /// Number of local DoFs with state-dependent forces (the first rows of Pₙ).
     fn n_nonlinear(&self) -> usize;
@@ -72,6 +75,41 @@ pub struct StepReport {
     pub local_error: f64,
 }
 
+/// Preallocated vectors of one step.
+struct Workspace {
+    q_pred: DVector<f64>,
+    v_pred: DVector<f64>,
+    tmp: DVector<f64>,
+    rhs: DVector<f64>,
+    q1: DVector<f64>,
+    a1: DVector<f64>,
+    local_error: DVector<f64>,
+    u_pred: DVector<f64>,
+    w_pred: DVector<f64>,
+    u0: DVector<f64>,
+    u: DVector<f64>,
+    w: DVector<f64>,
+    f: DVector<f64>,
+    g: DVector<f64>,
+    up: DVector<f64>,
+    wp: DVector<f64>,
+    fp: DVector<f64>,
+    jac: DMatrix<f64>,
+}
+
+impl Workspace {
+    fn new(n: usize, n_local: usize, n_nl: usize) -> Self {
+        let v = DVector::zeros;
+        Self {
+            q_pred: v(n), v_pred: v(n), tmp: v(n), rhs: v(n), q1: v(n), a1: v(n),
+            local_error: v(n_local),
+            u_pred: v(n_nl), w_pred: v(n_nl), u0: v(n_nl), u: v(n_nl), w: v(n_nl), f: v(n_nl), g: v(n_nl),
+            up: v(n_nl), wp: v(n_nl), fp: v(n_nl),
+            jac: DMatrix::zeros(n_nl, n_nl),
+        }
+    }
+}
+
 pub struct Hht {
     params: HhtParams,
     beta: f64,
@@ -85,6 +123,7 @@ pub struct Hht {
     p: DMatrix<f64>,
     mass_inv: DMatrix<f64>,
     cache: HashMap<u64, StepMatrices>,
+    work: Workspace,
 }
 
 impl Hht {
@@ -108,6 +147,7 @@ impl Hht {
             what: "time integration",
             detail: "mass matrix is not positive definite".into(),
         })?;
+        let work = Workspace::new(mass.nrows(), p.nrows(), pn.nrows());
         Ok(Self {
             beta: (1.0 - params.alpha).powi(2) / 4.0,
             gamma: (1.0 - 2.0 * params.alpha) / 2.0,
@@ -119,6 +159,7 @@ impl Hht {
             p,
             mass_inv,
             cache: HashMap::new(),
+            work,
         })
     }
 
@@ -165,99 +206,130 @@ impl Hht {
         }
     }
 
-    /// Advances `state` by h with external (state-independent) generalised force `f_ext` at
-    /// the end of the step. On error the state is unchanged.
-    pub fn step(&mut self, state: &mut HhtState, h: f64, f_ext: &DVector<f64>, forces: &dyn LocalForces) -> Result<StepReport, RotorError> {
+    /// Advances `state` by h to the end-of-step external force g + Pᵀ `f_local` (g the constant
+    /// generalised load, e.g. gravity; `f_local` the state-independent local forces).
+    /// Allocation-free apart from the n_nl × n_nl Newton matrices. On error the state is
+    /// unchanged.
+    pub fn step(
+        &mut self,
+        state: &mut HhtState,
+        h: f64,
+        constant: &DVector<f64>,
+        f_local: &DVector<f64>,
+        forces: &dyn LocalForces,
+    ) -> Result<StepReport, RotorError> {
         let (alpha, beta, gamma) = (self.params.alpha, self.beta, self.gamma);
         let c = 1.0 + alpha;
         let kw = gamma / (beta * h);
-        let q_pred = &state.q + &state.v * h + &state.a * ((0.5 - beta) * h * h);
-        let v_pred = &state.v + &state.a * ((1.0 - gamma) * h);
-        let rhs = &self.mass * &q_pred / (beta * h * h) - &self.damping * (&v_pred - &q_pred * kw) * c + f_ext * c
-            + &state.memory * alpha;
         let (tol, max_it) = (self.params.newton_tolerance, self.params.max_newton_iterations);
         self.ensure_matrices(h);
-        let mut jac = DMatrix::<f64>::zeros(self.pn.nrows(), self.pn.nrows());
-        let pn = &self.pn;
-        let u_pred = pn * &q_pred;
-        let w_pred = pn * &v_pred;
         let m = &self.cache[&h.to_bits()];
-        let q0 = &m.s_inv * rhs;
-        let u0 = pn * &q0;
-        let n_nl = u0.len();
-
-        // Newton on g(u) = u − u⁰ − c W F(u, w(u)).
-        let mut u = u0.clone();
-        let mut f = vec![0.0; n_nl];
-        let mut w = vec![0.0; n_nl];
+        let ws = &mut self.work;
+        // Predictors q̃ = q + h v + (½ − β) h² a, ṽ = v + (1 − γ) h a.
+        ws.q_pred.copy_from(&state.q);
+        ws.q_pred.axpy(h, &state.v, 1.0);
+        ws.q_pred.axpy((0.5 - beta) * h * h, &state.a, 1.0);
+        ws.v_pred.copy_from(&state.v);
+        ws.v_pred.axpy((1.0 - gamma) * h, &state.a, 1.0);
+        // r = M q̃/(βh²) + c D (kw q̃ − ṽ) + c (g + Pᵀ f_local) + α (D v + K q − f)₀.
+        ws.tmp.copy_from(&ws.v_pred);
+        ws.tmp.axpy(kw, &ws.q_pred, -1.0);
+        ws.rhs.gemv(1.0 / (beta * h * h), &self.mass, &ws.q_pred, 0.0);
+        ws.rhs.gemv(c, &self.damping, &ws.tmp, 1.0);
+        ws.rhs.axpy(c, constant, 1.0);
+        ws.rhs.gemv_tr(c, &self.p, f_local, 1.0);
+        ws.rhs.axpy(alpha, &state.memory, 1.0);
+        ws.q1.gemv(1.0, &m.s_inv, &ws.rhs, 0.0); // q⁰
+        let n_nl = self.pn.nrows();
         let mut iterations = 0;
         if n_nl > 0 {
-            let velocities = |u: &DVector<f64>, w: &mut [f64]| {
-                for i in 0..n_nl {
-                    w[i] = w_pred[i] + kw * (u[i] - u_pred[i]);
-                }
+            ws.u_pred.gemv(1.0, &self.pn, &ws.q_pred, 0.0);
+            ws.w_pred.gemv(1.0, &self.pn, &ws.v_pred, 0.0);
+            ws.u0.gemv(1.0, &self.pn, &ws.q1, 0.0);
+            ws.u.copy_from(&ws.u0);
+            let velocities = |u: &DVector<f64>, u_pred: &DVector<f64>, w_pred: &DVector<f64>, w: &mut DVector<f64>| {
+                w.copy_from(w_pred);
+                w.axpy(kw, u, 1.0);
+                w.axpy(-kw, u_pred, 1.0);
             };
+            velocities(&ws.u, &ws.u_pred, &ws.w_pred, &mut ws.w);
+            forces.nonlinear(ws.u.as_slice(), ws.w.as_slice(), ws.f.as_mut_slice());
             // Out of contact the forces vanish at the linear prediction u⁰, which then solves
-            // g(u) = 0 exactly: skip the Jacobian.
-            velocities(&u, &mut w);
-            forces.nonlinear(u.as_slice(), &w, &mut f);
-            let mut converged = f.iter().all(|&x| x == 0.0);
-            let mut fp = vec![0.0; n_nl];
-            let mut up = vec![0.0; n_nl];
-            let mut wp = vec![0.0; n_nl];
+            // g(u) = u − u⁰ − c W F(u, w(u)) = 0 exactly: no Jacobian needed.
+            let mut converged = ws.f.iter().all(|&x| x == 0.0);
             while !converged && iterations < max_it {
                 iterations += 1;
-                velocities(&u, &mut w);
-                forces.nonlinear(u.as_slice(), &w, &mut f);
-                let fv = DVector::from_column_slice(&f);
-                let g = &u - &u0 - &m.w * &fv * c;
-                // Jacobian dF/du + kw dF/dw by central-free forward differences.
-                for j in 0..n_nl {
-                    let du = 1e-9 * (1.0 + u[j].abs() * 1e3);
-                    up.copy_from_slice(u.as_slice());
-                    wp.copy_from_slice(&w);
-                    up[j] += du;
-                    wp[j] += kw * du;
-                    forces.nonlinear(&up, &wp, &mut fp);
-                    for i in 0..n_nl {
-                        jac[(i, j)] = (fp[i] - f[i]) / du;
+                // g(u), and the Jacobian I − c W (∂F/∂u + kw ∂F/∂w) by forward differences.
+                ws.g.copy_from(&ws.u);
+                ws.g.axpy(-1.0, &ws.u0, 1.0);
+                ws.g.gemv(-c, &m.w, &ws.f, 1.0);
+                // F is block-diagonal in pairs (see LocalForces), so perturbing every x DoF at
+                // once and then every y DoF gives the whole Jacobian in two evaluations.
+                ws.jac.fill(0.0);
+                for parity in 0..2 {
+                    ws.up.copy_from(&ws.u);
+                    ws.wp.copy_from(&ws.w);
+                    for j in (parity..n_nl).step_by(2) {
+                        let du = 1e-9 * (1.0 + ws.u[j].abs() * 1e3);
+                        ws.up[j] += du;
+                        ws.wp[j] += kw * du;
+                    }
+                    forces.nonlinear(ws.up.as_slice(), ws.wp.as_slice(), ws.fp.as_mut_slice());
+                    for j in (parity..n_nl).step_by(2) {
+                        let du = ws.up[j] - ws.u[j];
+                        let block = j - j % 2;
+                        for i in block..(block + 2).min(n_nl) {
+                            ws.jac[(i, j)] = (ws.fp[i] - ws.f[i]) / du;
+                        }
                     }
                 }
-                let jg = DMatrix::<f64>::identity(n_nl, n_nl) - &m.w * &jac * c;
-                let delta = jg.lu().solve(&(-&g)).ok_or_else(|| RotorError::Numerical {
+                let mut jg = &m.w * &ws.jac * (-c);
+                for i in 0..n_nl {
+                    jg[(i, i)] += 1.0;
+                }
+                let delta = jg.lu().solve(&(-&ws.g)).ok_or_else(|| RotorError::Numerical {
                     what: "time integration",
                     detail: "singular Newton matrix in the contact iteration".into(),
                 })?;
-                u += &delta;
-                if !u.iter().all(|x| x.is_finite()) {
+                ws.u += &delta;
+                velocities(&ws.u, &ws.u_pred, &ws.w_pred, &mut ws.w);
+                forces.nonlinear(ws.u.as_slice(), ws.w.as_slice(), ws.f.as_mut_slice());
+                if !ws.u.iter().all(|x| x.is_finite()) {
                     break;
                 }
-                if delta.amax() < tol {
-                    converged = true;
-                    break;
-                }
+                converged = delta.amax() < tol;
             }
-            velocities(&u, &mut w);
-            forces.nonlinear(u.as_slice(), &w, &mut f);
-            if !converged || !f.iter().all(|x| x.is_finite()) {
+            if !converged || !ws.f.iter().all(|x| x.is_finite()) {
                 return Err(RotorError::Numerical {
                     what: "time integration",
                     detail: format!("contact Newton iteration did not converge in {iterations} iterations (h = {h:e} s)"),
                 });
             }
+            ws.q1.gemv(c, &m.z, &ws.f, 1.0); // q₁ = q⁰ + c Z F
         }
-        let fv = DVector::from_column_slice(&f);
-        let q1 = q0 + &m.z * &fv * c;
-        let a1 = (&q1 - &q_pred) / (beta * h * h);
-        let v1 = v_pred + &a1 * (gamma * h);
-        let error = (&self.p * (&a1 - &state.a)) * ((beta - 1.0 / 6.0) * h * h);
-        let f_total = f_ext + self.pn.transpose() * &fv;
-        let memory = &self.damping * &v1 + &self.stiffness * &q1 - f_total;
-        if !(q1.iter().all(|x| x.is_finite()) && v1.iter().all(|x| x.is_finite())) {
+        // a₁ = (q₁ − q̃)/(βh²), v₁ = ṽ + γ h a₁.
+        ws.a1.copy_from(&ws.q1);
+        ws.a1.axpy(-1.0, &ws.q_pred, 1.0);
+        ws.a1 /= beta * h * h;
+        ws.v_pred.axpy(gamma * h, &ws.a1, 1.0); // now v₁
+        if !(ws.q1.iter().all(|x| x.is_finite()) && ws.v_pred.iter().all(|x| x.is_finite())) {
             return Err(RotorError::Numerical { what: "time integration", detail: "non-finite state".into() });
         }
-        *state = HhtState { q: q1, v: v1, a: a1, memory, nonlinear_forces: f };
-        Ok(StepReport { newton_iterations: iterations, local_error: error.amax() })
+        // Zienkiewicz–Xie error estimate on the local DoFs.
+        ws.tmp.copy_from(&ws.a1);
+        ws.tmp.axpy(-1.0, &state.a, 1.0);
+        ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &self.p, &ws.tmp, 0.0);
+        // The step satisfies M a₁ + c m₁ − α m₀ = 0 with m = D v + K q − f, so
+        // m₁ = (α m₀ − M a₁)/c without two more n × n products.
+        ws.tmp.gemv(-1.0 / c, &self.mass, &ws.a1, 0.0);
+        ws.tmp.axpy(alpha / c, &state.memory, 1.0);
+        std::mem::swap(&mut state.q, &mut ws.q1);
+        std::mem::swap(&mut state.v, &mut ws.v_pred);
+        std::mem::swap(&mut state.a, &mut ws.a1);
+        std::mem::swap(&mut state.memory, &mut ws.tmp);
+        state.nonlinear_forces.clear();
+        state.nonlinear_forces.extend_from_slice(ws.f.as_slice());
+        Ok(StepReport { newton_iterations: iterations, local_error: ws.local_error.amax() })
     }
 }
 

@@ -216,9 +216,8 @@ impl Simulation {
         forces_of(&self.rotor, &self.options, self.fault, &self.currents)
     }
 
-    /// Gravity plus the state-independent local forces (linear-AMB current forces, unbalance)
-    /// at time t, in generalised coordinates.
-    fn external(&self, t: f64) -> DVector<f64> {
+    /// State-independent local forces (linear-AMB current forces, unbalance) at time t.
+    fn external_local(&self, t: f64) -> DVector<f64> {
         let mut local = DVector::zeros(self.local.len());
         if self.options.amb_model == AmbForceModel::Linear && self.fault == FaultMode::None {
             for (j, a) in self.rotor.ambs.iter().enumerate() {
@@ -233,7 +232,12 @@ impl Simulation {
             local[o] += amplitude * angle.cos();
             local[o + 1] += amplitude * angle.sin();
         }
-        &self.structure.gravity + self.structure.local.transpose() * local
+        local
+    }
+
+    /// Gravity plus the state-independent local forces at time t, in generalised coordinates.
+    fn external(&self, t: f64) -> DVector<f64> {
+        &self.structure.gravity + self.structure.local.transpose() * self.external_local(t)
     }
 
     /// Sets the generalised state (q, q̇) and recomputes the consistent acceleration.
@@ -294,9 +298,9 @@ impl Simulation {
 
     /// One accepted step to `t_end` of length h; updates statistics and checks divergence.
     fn substep(&mut self, h: f64, t_end: f64) -> Result<(), RotorError> {
-        let f = self.external(t_end);
+        let f = self.external_local(t_end);
         let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
-        self.hht.step(&mut self.state, h, &f, &forces)?;
+        self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces)?;
         self.time = t_end;
         self.steps += 1;
         self.after_step()
@@ -312,10 +316,10 @@ impl Simulation {
             let stride = 1u64 << (MAX_LEVEL - self.level);
             let h = tc / (1u64 << self.level) as f64;
             let t_end = t_start + tc * ((done + stride) as f64 / total as f64);
-            let f = self.external(t_end);
+            let f = self.external_local(t_end);
             let saved = self.state.clone();
             let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
-            let report = self.hht.step(&mut self.state, h, &f, &forces);
+            let report = self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces);
             let accept = match &report {
                 Ok(r) => r.local_error <= tolerance,
                 Err(_) => false,
