@@ -7,6 +7,7 @@
 //! interfaces (Python API, CLI) take Hz and convert once at the boundary.
 //! The DoF order and sign convention are documented once, in [`fe::dofs`].
 
+pub mod control;
 pub mod error;
 pub mod fe;
 pub mod forces;

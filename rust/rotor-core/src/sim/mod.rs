@@ -1,6 +1,7 @@
 //! Time-domain simulation: full-order and Craig–Bampton reduced models, HHT-α integration
 //! with the contact forces solved by Newton iteration on the local DoFs.
 
+mod closed_loop;
 mod equilibrium;
 pub mod hht;
 pub mod options;
