@@ -4,7 +4,9 @@
 use crate::convert;
 use crate::errors::{raise_named, to_py};
 use crate::rotor::PyRotor;
-use numpy::PyArray1;
+use nalgebra::{DMatrix, DVector};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use rotor_core::control::LinearController;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -108,14 +110,37 @@ fn fault_name(f: FaultMode) -> &'static str {
 /// A time-domain simulation (one control period per `step`).
 #[pyclass(name = "Simulation", module = "rotor_gym._core")]
 pub struct PySimulation {
-    inner: Mutex<Simulation>,
+    inner: Mutex<(Simulation, Option<LinearController>)>,
 }
 
 impl PySimulation {
     fn with<T>(&self, f: impl FnOnce(&mut Simulation) -> T) -> T {
         let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        f(&mut guard)
+        f(&mut guard.0)
     }
+
+    fn with_controller<T>(&self, f: impl FnOnce(&mut Simulation, Option<&mut LinearController>) -> T) -> T {
+        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        let (sim, controller) = &mut *guard;
+        f(sim, controller.as_mut())
+    }
+}
+
+fn matrix_from(name: &str, a: PyReadonlyArray2<'_, f64>) -> PyResult<DMatrix<f64>> {
+    let v = a.as_array();
+    let (r, c) = v.dim();
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{name}: expected finite values, got NaN or inf")));
+    }
+    Ok(DMatrix::from_fn(r, c, |i, j| v[(i, j)]))
+}
+
+fn vector_from(name: &str, a: PyReadonlyArray1<'_, f64>) -> PyResult<DVector<f64>> {
+    let v = a.as_array();
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{name}: expected finite values, got NaN or inf")));
+    }
+    Ok(DVector::from_iterator(v.len(), v.iter().copied()))
 }
 
 #[pymethods]
@@ -142,7 +167,7 @@ impl PySimulation {
     ) -> PyResult<Self> {
         let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)?;
         let sim = Simulation::new(&rotor.rotor, o).map_err(to_py)?;
-        Ok(Self { inner: Mutex::new(sim) })
+        Ok(Self { inner: Mutex::new((sim, None)) })
     }
 
     /// Levitated at the centre on static currents; returns the currents (A).
@@ -173,10 +198,70 @@ impl PySimulation {
         self.with(|s| fault_name(s.fault()))
     }
 
-    /// Advances `periods` control periods with the GIL released. Raises SimulationDiverged.
+    /// The linearised plant about the centred rotor with AMBs on, in the simulation's
+    /// generalised coordinates: dict M, K (incl. AMB negative stiffness), D (C + Omega G),
+    /// B (n x 2 n_amb, currents -> forces), C (2 n_amb x n, coordinates -> sensors).
+    fn linear_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let lm = self.with(|s| s.linear_model());
+        let d = PyDict::new(py);
+        d.set_item("M", convert::matrix(py, &lm.mass))?;
+        d.set_item("K", convert::matrix(py, &lm.stiffness))?;
+        d.set_item("D", convert::matrix(py, &lm.damping))?;
+        d.set_item("B", convert::matrix(py, &lm.input))?;
+        d.set_item("C", convert::matrix(py, &lm.output))?;
+        Ok(d)
+    }
+
+    /// Installs a discrete controller u = C x + D y + u0, x+ = A x + B_y y + B_u (sat(u) - u0)
+    /// that `step` then runs every control period (y = sensors, u = currents).
+    #[pyo3(signature = (a, b_y, b_u, c, d, u0, x0 = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn set_controller(
+        &self,
+        a: PyReadonlyArray2<'_, f64>,
+        b_y: PyReadonlyArray2<'_, f64>,
+        b_u: PyReadonlyArray2<'_, f64>,
+        c: PyReadonlyArray2<'_, f64>,
+        d: PyReadonlyArray2<'_, f64>,
+        u0: PyReadonlyArray1<'_, f64>,
+        x0: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<()> {
+        let a = matrix_from("a", a)?;
+        let n = a.nrows();
+        let x0 = match x0 {
+            Some(x) => vector_from("x0", x)?,
+            None => DVector::zeros(n),
+        };
+        let controller = LinearController::new(a, matrix_from("b_y", b_y)?, matrix_from("b_u", b_u)?, matrix_from("c", c)?,
+            matrix_from("d", d)?, vector_from("u0", u0)?, x0).map_err(to_py)?;
+        let expected = self.with(|s| s.currents().len());
+        if controller.dimensions() != (expected, expected) {
+            return Err(PyValueError::new_err(format!(
+                "controller: expected {expected} sensor inputs and {expected} current outputs, got {:?}", controller.dimensions())));
+        }
+        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        guard.1 = Some(controller);
+        Ok(())
+    }
+
+    /// Removes the controller (currents stay as last commanded).
+    fn clear_controller(&self) {
+        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+        guard.1 = None;
+    }
+
+    /// Advances `periods` control periods with the GIL released (under the controller, if one
+    /// is set). Raises SimulationDiverged.
     #[pyo3(signature = (periods = 1))]
     fn step(&self, py: Python<'_>, periods: usize) -> PyResult<()> {
-        let result = py.detach(|| self.with(|s| (0..periods).try_for_each(|_| s.step())));
+        let result = py.detach(|| {
+            self.with_controller(|s, mut c| {
+                (0..periods).try_for_each(|_| match c.as_deref_mut() {
+                    Some(ctrl) => s.step_controlled(ctrl),
+                    None => s.step(),
+                })
+            })
+        });
         result.map_err(|SimError::Diverged(m)| raise_named(py, "SimulationDiverged", format!("simulation diverged: {m}")))
     }
 
@@ -184,7 +269,7 @@ impl PySimulation {
     /// time_s (N,), sensors_m, currents_a (N, 2 n_amb), tdb_x_m, tdb_y_m, tdb_fx_n, tdb_fy_n,
     /// tdb_penetration_m (N, n_tdb), N = periods + 1. Raises SimulationDiverged.
     fn run<'py>(&self, py: Python<'py>, periods: usize) -> PyResult<Bound<'py, PyDict>> {
-        let (rec, error) = py.detach(|| self.with(|s| s.run_recorded(periods)));
+        let (rec, error) = py.detach(|| self.with_controller(|s, c| s.run_recorded(periods, c)));
         if let Some(SimError::Diverged(m)) = error {
             return Err(raise_named(py, "SimulationDiverged", format!("simulation diverged at t = {:.6} s: {m}", rec.time_s.last().copied().unwrap_or(0.0))));
         }

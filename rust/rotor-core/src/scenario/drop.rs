@@ -64,7 +64,7 @@ pub fn run_drop(rotor: &Rotor, options: SimOptions, duration: f64) -> Result<Dro
     sim.set_fault(FaultMode::PowerLoss);
     sim.reset_stats();
     let periods = (duration / sim.options().control_period).round().max(1.0) as usize;
-    let (trace, error) = sim.run_recorded(periods);
+    let (trace, error) = sim.run_recorded(periods, None);
     let diverged = error.map(|SimError::Diverged(m)| m);
     Ok(DropReport {
         tdb: tdb_reports(sim.rotor(), sim.tdb_stats()),

@@ -4,12 +4,14 @@
 mod closed_loop;
 mod equilibrium;
 pub mod hht;
+mod linear_model;
 pub mod options;
 mod recording;
 pub mod reduction;
 mod simulation;
 pub mod structure;
 
+pub use linear_model::LinearModel;
 pub use options::{ModelKind, SimOptions};
 pub use recording::Recording;
 pub use simulation::{SimError, Simulation, TdbStats};

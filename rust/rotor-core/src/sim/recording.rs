@@ -1,6 +1,7 @@
 //! Time series of a simulation, sampled once per control period.
 
 use super::simulation::{SimError, Simulation};
+use crate::control::LinearController;
 use serde::Serialize;
 
 /// Samples at t₀ and after every control period. Per-TDB and per-sensor series are stored
@@ -49,13 +50,18 @@ impl Recording {
 }
 
 impl Simulation {
-    /// Runs `periods` control periods with the currents held, recording the initial state and
-    /// every period. Stops early at a divergence and returns what was recorded with the error.
-    pub fn run_recorded(&mut self, periods: usize) -> (Recording, Option<SimError>) {
+    /// Runs `periods` control periods — under `controller` if given, else with the currents
+    /// held — recording the initial state and every period. Stops early at a divergence and
+    /// returns what was recorded with the error.
+    pub fn run_recorded(&mut self, periods: usize, mut controller: Option<&mut LinearController>) -> (Recording, Option<SimError>) {
         let mut rec = Recording::default();
         rec.sample(self);
         for _ in 0..periods {
-            if let Err(e) = self.step() {
+            let result = match controller.as_deref_mut() {
+                Some(c) => self.step_controlled(c),
+                None => self.step(),
+            };
+            if let Err(e) = result {
                 return (rec, Some(e));
             }
             rec.sample(self);

@@ -472,6 +472,11 @@ impl Simulation {
         self.external(self.time)
     }
 
+    /// Stiffness with the AMB negative stiffness of a fault mode (generalised coordinates).
+    pub(crate) fn stiffness_with(&self, fault: FaultMode) -> DMatrix<f64> {
+        Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, fault)
+    }
+
     pub(crate) fn current_stiffness_matrix(&self) -> &DMatrix<f64> {
         self.hht.stiffness()
     }
