@@ -126,6 +126,15 @@ impl PySimulation {
     }
 }
 
+/// Diverged → SimulationDiverged, Invalid → ValueError.
+fn sim_error(py: Python<'_>, e: SimError, time: Option<f64>) -> PyErr {
+    let at = time.map(|t| format!(" at t = {t:.6} s")).unwrap_or_default();
+    match e {
+        SimError::Diverged(m) => raise_named(py, "SimulationDiverged", format!("simulation diverged{at}: {m}")),
+        SimError::Invalid(m) => PyValueError::new_err(m),
+    }
+}
+
 fn matrix_from(name: &str, a: PyReadonlyArray2<'_, f64>) -> PyResult<DMatrix<f64>> {
     let v = a.as_array();
     let (r, c) = v.dim();
@@ -262,7 +271,7 @@ impl PySimulation {
                 })
             })
         });
-        result.map_err(|SimError::Diverged(m)| raise_named(py, "SimulationDiverged", format!("simulation diverged: {m}")))
+        result.map_err(|e| sim_error(py, e, None))
     }
 
     /// Runs `periods` control periods (GIL released) and returns the recording: dict of arrays
@@ -270,8 +279,8 @@ impl PySimulation {
     /// tdb_penetration_m (N, n_tdb), N = periods + 1. Raises SimulationDiverged.
     fn run<'py>(&self, py: Python<'py>, periods: usize) -> PyResult<Bound<'py, PyDict>> {
         let (rec, error) = py.detach(|| self.with_controller(|s, c| s.run_recorded(periods, c)));
-        if let Some(SimError::Diverged(m)) = error {
-            return Err(raise_named(py, "SimulationDiverged", format!("simulation diverged at t = {:.6} s: {m}", rec.time_s.last().copied().unwrap_or(0.0))));
+        if let Some(e) = error {
+            return Err(sim_error(py, e, rec.time_s.last().copied()));
         }
         recording_dict(py, &rec)
     }

@@ -10,7 +10,7 @@ impl Simulation {
     pub fn step_controlled(&mut self, controller: &mut LinearController) -> Result<(), SimError> {
         let y = DVector::from_vec(self.sensors());
         let u = controller.output(&y);
-        self.set_currents(u.as_slice()).expect("controller dimensions are checked when it is installed");
+        self.set_currents(u.as_slice()).map_err(|e| SimError::Invalid(e.to_string()))?;
         let applied = DVector::from_column_slice(self.currents());
         controller.update(&y, &applied);
         self.step()

@@ -96,6 +96,8 @@ fn forces_of<'a>(rotor: &'a Rotor, options: &SimOptions, fault: FaultMode, curre
 pub enum SimError {
     /// Non-finite state, runaway penetration, or a failed contact iteration.
     Diverged(String),
+    /// A caller error detected while stepping (e.g. a controller of the wrong dimensions).
+    Invalid(String),
 }
 
 /// A rotor simulation at constant spin.
@@ -486,6 +488,7 @@ impl std::fmt::Display for SimError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SimError::Diverged(m) => write!(f, "simulation diverged: {m}"),
+            SimError::Invalid(m) => write!(f, "invalid simulation input: {m}"),
         }
     }
 }
