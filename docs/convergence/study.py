@@ -3,10 +3,10 @@
 Craig-Bampton reduced model vs modes and substeps, the four paper cases, unbalance-phase
 statistics in the chaotic regime, a growth check of the TDB forces, and the cost.
 
-    python docs/convergence/study.py            # the study of docs/convergence.md (~15 min, 1 core)
+    python docs/convergence/study.py            # the study of docs/convergence.md (~16 min, 1 core)
     python docs/convergence/study.py --quick    # smoke run: short drops, few phases (~1 min)
 
-Writes ``results.json`` (every number quoted in docs/convergence.md) and the figures ``*.png``
+Writes ``results.json`` (the numbers of every table in docs/convergence.md) and the figures ``*.png``
 next to this file (``--quick``: into ``--out``, default a temporary directory, so a smoke run
 never overwrites the study). Prints the markdown tables of docs/convergence.md.
 Simulations run one at a time (the machine is shared); ``--cache FILE`` pickles every run so
@@ -66,6 +66,9 @@ class Config:
         self.sweep_second_tol = None if quick else 1e-10  # second full ensemble at 150 Hz
         self.growth_duration = 0.2 if quick else 1.0
         self.repeats = 1 if quick else 3
+        self.full_escalation_check = False  # --full-escalation-check
+        self.robust_grid = [(16, 10), (32, 10)] if quick else [(16, 10), (24, 10), (32, 5), (32, 10), (32, 20),
+                                                                (48, 10), (48, 20)]
 
 
 # ----------------------------------------------------------------------------------------
@@ -82,22 +85,39 @@ def key_of(speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9):
     return ("reduced", speed, unb, phase, round(duration, 6), modes, substeps)
 
 
-def run(speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9, fresh=False):
-    """One drop (cached). Returns a dict: tdb metrics, steps, wall time, traces as arrays."""
+def variant_rotor(**tdb):
+    """The paper preset with every TDB's entries in `tdb` replaced (e.g. friction_dynamic=0.3)."""
+    text = rg.Rotor.preset_path("paper").read_text()
+    lines = []
+    for line in text.splitlines():
+        name = line.split("=")[0].strip()
+        if name in tdb and "=" in line:
+            line = f"{name} = {tdb[name]!r}"
+        lines.append(line)
+    return rg.Rotor.from_toml_str("\n".join(lines), source="paper-variant")
+
+
+def run(speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9, fresh=False, variant=None):
+    """One drop (cached). Returns a dict: tdb metrics, steps, wall time, traces as arrays.
+    variant: None (paper preset) or a dict of TDB entries to override (see variant_rotor)."""
     key = key_of(speed, unb, phase, duration, model, modes, substeps, tol)
+    if variant:
+        key = key + tuple(sorted(variant.items()))
     if key in CACHE and not fresh:
         return CACHE[key]
-    d = rg.drop(ROTOR, speed_hz=speed, unbalance_gmm=unb, phase_deg=phase, duration=duration, model=model,
+    d = rg.drop(variant_rotor(**variant) if variant else ROTOR, speed_hz=speed, unbalance_gmm=unb, phase_deg=phase, duration=duration, model=model,
                 modes=modes, substeps=substeps, tolerance=tol)
     tr = d.trace
     out = {
         "tdb": {k: dict(v) for k, v in d.tdb.items()},
         "steps": d.steps, "wall_time_s": d.wall_time_s, "diverged": d.diverged,
         "simulated_time_s": d.simulated_time_s,
-        "t": np.asarray(tr["time_s"]), "x": np.asarray(tr["x_m"]), "y": np.asarray(tr["y_m"]),
-        "f": np.asarray(tr["force_n"]),
+        "t": np.asarray(tr["time_s"]), "x": np.asarray(tr["tdb_x_m"]).T, "y": np.asarray(tr["tdb_y_m"]).T,
+        "f": np.hypot(tr["tdb_fx_n"], tr["tdb_fy_n"]).T,
     }
     label = f"full tol={tol:g}" if model == "full" else f"reduced modes={modes} substeps={substeps}"
+    if variant:
+        label += f" {variant}"
     print(f"  [{time.strftime('%H:%M:%S')}] {speed:g} Hz {unb:g} gmm {phase:g} deg {duration:g} s {label}: "
           f"wall {d.wall_time_s:.2f} s, steps {d.steps}, peaks "
           + ", ".join(f"{d.tdb[n]['peak_force_n'] / 1e3:.2f}" for n in TDBS) + " kN, impacts "
@@ -145,6 +165,19 @@ def separation_time(a, b, threshold=SEP_THRESHOLD):
     t, dr = dr_series(a, b)
     idx = np.nonzero(dr > threshold)[0]
     return float(t[idx[0]]) if len(idx) else None
+
+
+def divergence_rate(a, b, t_min=0.005, dr_max=50e-6):
+    """Exponential growth rate (1/s) of |dr|: least-squares slope of ln|dr| over
+    t_min <= t <= first time |dr| > dr_max (None if |dr| never grows past 10x its value at t_min)."""
+    t, dr = dr_series(a, b)
+    big = np.nonzero(dr > dr_max)[0]
+    t_end = t[big[0]] if len(big) else t[-1]
+    m = (t >= t_min) & (t <= t_end) & (dr > 0)
+    if m.sum() < 10:
+        return None
+    slope = np.polyfit(t[m], np.log(dr[m]), 1)[0]
+    return float(slope)
 
 
 def orbit_diff(a, b, window):
@@ -307,7 +340,8 @@ def study(cfg: Config):
         w = float(np.floor(w * 1e3) / 1e3)  # whole ms
         R["window"][ck] = {"separation_ref_vs_tighter_s": ts, "window_s": w, "compared_over_s": cdur,
                            "max_dr_ref_vs_tighter_um": orbit_diff(ref, chk, cdur)[0],
-                           "max_dr_in_window_um": orbit_diff(ref, chk, w)[0]}
+                           "max_dr_in_window_um": orbit_diff(ref, chk, w)[0],
+                           "divergence_rate_ref_vs_tighter_per_s": divergence_rate(ref, chk)}
     W = {k: v["window_s"] for k, v in R["window"].items()}
 
     # 2. reduced model vs modes and substeps --------------------------------------------------
@@ -322,7 +356,7 @@ def study(cfg: Config):
         ref_w = full(*case, 0.0, w, ref_tol) if w < D - 1e-9 else ref
         r_w = red(*case, 0.0, w, modes, substeps) if w < D - 1e-9 else r
         mx, rms = orbit_diff(r, ref, w)
-        return {"modes": modes, "substeps": substeps, **summary(r),
+        return {"modes": modes, "substeps": substeps, **summary(r), "simulated_time_s": r["simulated_time_s"],
                 "peak_err_pct": dict(zip(TDBS, rel_err(r, ref))),
                 "window_s": w, "window_peak_force_n": dict(zip(TDBS, peaks(r_w))),
                 "window_peak_err_pct": dict(zip(TDBS, rel_err(r_w, ref_w))),
@@ -335,20 +369,41 @@ def study(cfg: Config):
     for case in [(50.0, 0.0), (150.0, 500.0)]:
         ck = f"{case[0]:g}Hz_{case[1]:g}gmm"
         R["modes"][ck] = [reduced_row(case, m, 10) for m in cfg.modes]
-    # choose modes: smallest passing the 50 Hz acceptance (peaks within 2 %, equal impacts) whose
-    # 150 Hz window peaks are within 2 % too
-    def ok(row50, row150):
-        return row50["passes_2pct_equal_impacts"] and all(abs(e) <= 2.0 for e in row150["window_peak_err_pct"].values())
-    m_ok = [row50["modes"] for row50, row150 in zip(R["modes"]["50Hz_0gmm"], R["modes"]["150Hz_500gmm"]) if ok(row50, row150)]
+    # modes: the smallest count passing the issue's acceptance on the 50 Hz drop (every TDB peak
+    # within 2 % of the full reference, equal impact counts) at 10 substeps. The 150 Hz/500 g mm
+    # case is chaotic after ~30-50 ms, so it is judged statistically (section 4), not here.
+    m_ok = [row["modes"] for row in R["modes"]["50Hz_0gmm"] if row["passes_2pct_equal_impacts"]]
     best_modes = m_ok[0] if m_ok else cfg.modes[-1]
     for case in [(50.0, 0.0), (150.0, 500.0)]:
         ck = f"{case[0]:g}Hz_{case[1]:g}gmm"
         R["substeps"][ck] = [reduced_row(case, best_modes, s) for s in cfg.substeps]
-    s_ok = [r50["substeps"] for r50, r150 in zip(R["substeps"]["50Hz_0gmm"], R["substeps"]["150Hz_500gmm"]) if ok(r50, r150)]
-    # smallest passing substeps, but not fewer than 10 (margin on the contact: see the doc)
-    best_substeps = min([s for s in s_ok if s >= 10], default=cfg.substeps[-1])
+    s_ok = [row["substeps"] for row in R["substeps"]["50Hz_0gmm"] if row["passes_2pct_equal_impacts"]]
+
+    # robustness: the fixed-step reduced model has no fallback when the contact Newton iteration
+    # fails, so count divergences over the 16 unbalance phases at 150 Hz / 500 g mm (the hard case)
+    print("   robustness of the reduced model over the 150 Hz phases", flush=True)
+    R["robustness"] = {}
+    grid = sorted(set(cfg.robust_grid) | {(best_modes, s) for s in s_ok if s <= 20})
+    for m, s in grid:
+        runs = [red(150.0, 500.0, p, D, m, s) for p in cfg.phases]
+        R["robustness"][f"{m}_{s}"] = {
+            "modes": m, "substeps": s, "phases": len(runs),
+            "diverged_phases_deg": [p for p, r in zip(cfg.phases, runs) if r["diverged"]],
+            "diverged_at_s": [r["simulated_time_s"] for r in runs if r["diverged"]],
+            "messages": sorted({r["diverged"] for r in runs if r["diverged"]})}
+    # substeps: the fewest passing at best_modes whose orbit is converged in the step, i.e. whose
+    # 50 Hz separation time from the reference is within 10 % of that at the most substeps (the
+    # time-step error no longer dominates the modal truncation error). The divergence counts are
+    # reported, not used: every configuration diverges on some phases (see the doc).
+    rows50 = {row["substeps"]: row for row in R["substeps"]["50Hz_0gmm"]}
+    finest = rows50[max(rows50)]["separation_s"] or D
+    s_conv = [s for s in s_ok if (rows50[s]["separation_s"] or D) >= 0.9 * finest]
+    best_substeps = min(s_conv) if s_conv else max(rows50)
     R["choice"] = {"modes": best_modes, "substeps": best_substeps, "ref_tol": ref_tol,
-                   "modes_passing": m_ok, "substeps_passing": s_ok}
+                   "modes_passing_50hz": m_ok, "substeps_passing_50hz": s_ok,
+                   "substeps_converged_50hz": s_conv,
+                   "rule": "modes: smallest passing the 50 Hz acceptance at 10 substeps; substeps: fewest passing at "
+                           "that modes whose 50 Hz separation time is within 10 % of the finest substeps'"}
     M, S = best_modes, best_substeps
     print(f"   chosen: modes={M}, substeps={S}", flush=True)
 
@@ -372,6 +427,7 @@ def study(cfg: Config):
                            "window_reduced_impacts": dict(zip(TDBS, impacts(r_w))),
                            "window_full_impacts": dict(zip(TDBS, impacts(ref_w))),
                            "separation_s": separation_time(r, ref),
+                           "divergence_rate_per_s": divergence_rate(r, ref),
                            "orbit_dr_in_window_um": orbit_diff(r, ref, w),
                            "passes_2pct_equal_impacts": passes(r, ref)}
         R["cases"][ck] = rows
@@ -388,14 +444,24 @@ def study(cfg: Config):
         if speed == 150.0 and cfg.sweep_second_tol:
             ens[f"full_tol{cfg.sweep_second_tol:g}"] = [full(speed, 500.0, p, D, cfg.sweep_second_tol) for p in cfg.phases]
         out = {}
-        for name, runs in ens.items():
+        for name, all_runs in ens.items():
+            runs = [r for r in all_runs if not r["diverged"]]  # statistics over complete drops only
             out[name] = {
-                "per_phase": [{"phase_deg": p, **summary(r)} for p, r in zip(cfg.phases, runs)],
+                "per_phase": [{"phase_deg": p, **summary(r)} for p, r in zip(cfg.phases, all_runs)],
+                "n_complete": len(runs),
+                "diverged_phases_deg": [p for p, r in zip(cfg.phases, all_runs) if r["diverged"]],
                 "peak_force_n": {n: stats3([r["tdb"][n]["peak_force_n"] for r in runs]) for n in TDBS},
                 "impacts": {n: stats3([r["tdb"][n]["impacts_over_10kn"] for r in runs]) for n in TDBS},
                 "max_peak_any_tdb_n": float(max(max(peaks(r)) for r in runs)),
-                "diverged": [r["diverged"] for r in runs if r["diverged"]],
+                "total_impacts": {n: int(sum(r["tdb"][n]["impacts_over_10kn"] for r in runs)) for n in TDBS},
             }
+        # per-phase agreement reduced vs full (meaningful where the phase runs are deterministic)
+        fr = ens[f"full_tol{ref_tol:g}"]
+        for name in [k for k in ens if k.startswith("reduced")]:
+            pairs = [(a, b) for a, b in zip(ens[name], fr) if not a["diverged"]]
+            out[name]["per_phase_max_abs_peak_err_pct"] = {
+                n: float(max(abs(rel_err(a, b)[j]) for a, b in pairs)) for j, n in enumerate(TDBS)}
+            out[name]["phases_with_equal_impacts"] = int(sum(impacts(a) == impacts(b) for a, b in pairs))
         # per-phase separation (reduced vs full) and window of the first phase
         red_runs, full_runs = ens[f"reduced_{M}_{S}"], ens[f"full_tol{ref_tol:g}"]
         out["separation_reduced_vs_full_s"] = [separation_time(a, b) for a, b in zip(red_runs, full_runs)]
@@ -444,6 +510,43 @@ def study(cfg: Config):
     R["growth"]["es_friction_ratio_when_pen_over_5um"] = stats3(np.abs(G["fric"][2][c]) / G["fcn"][2][c]) if c.any() else None
     R["growth"]["max_penetration_um"] = {n: float(G["pen"][j].max() * 1e6) for j, n in enumerate(TDBS)}
 
+    # 5b. what bounds the forces: the same drop (reduced, phase 0) with friction / support damping
+    # changed in the rotor file (every TDB)
+    R["growth"]["variants"] = {}
+    for name, var in {"paper (mu_d 0.1, mu_s 0.2)": None,
+                      "no friction (mu 0)": {"friction_dynamic": 0.0, "friction_static": 0.0},
+                      "2x friction (mu_d 0.2, mu_s 0.4)": {"friction_dynamic": 0.2, "friction_static": 0.4},
+                      "3x friction (mu_d 0.3, mu_s 0.6)": {"friction_dynamic": 0.3, "friction_static": 0.6},
+                      "no support damping (c_t 0)": {"support_damping": 0.0}}.items():
+        r = run(150.0, 500.0, 0.0, cfg.growth_duration, "reduced", modes=M, substeps=S, variant=var)
+        tb_v, env_v = envelope(r["t"], r["f"])
+        h = len(tb_v) // 2
+        R["growth"]["variants"][name] = {
+            **summary(r), "simulated_time_s": r["simulated_time_s"],
+            "max_first_half_n": env_v[:, :h].max(axis=1).tolist(), "max_second_half_n": env_v[:, h:].max(axis=1).tolist(),
+            "es_mean_whirl_hz": whirl_metrics(r["x"][2], r["y"][2], r["t"], t_from=t_from)["mean_whirl_hz_overall"],
+            "es_net_revolutions": whirl_metrics(r["x"][2], r["y"][2], r["t"], t_from=t_from)["net_revolutions"]}
+
+    var3 = {"friction_dynamic": 0.3, "friction_static": 0.6}
+    rr = run(150.0, 500.0, 0.0, cfg.growth_duration, "reduced", modes=M, substeps=S, variant=var3)
+    for name, var in R["growth"]["variants"].items():
+        r = run(150.0, 500.0, 0.0, cfg.growth_duration, "reduced", modes=M, substeps=S,
+                variant={"paper (mu_d 0.1, mu_s 0.2)": None, "no friction (mu 0)": {"friction_dynamic": 0.0, "friction_static": 0.0},
+                         "2x friction (mu_d 0.2, mu_s 0.4)": {"friction_dynamic": 0.2, "friction_static": 0.4},
+                         "3x friction (mu_d 0.3, mu_s 0.6)": var3,
+                         "no support damping (c_t 0)": {"support_damping": 0.0}}[name])
+        over = np.nonzero(r["f"].max(axis=0) > 1e5)[0]
+        var["time_force_first_over_100kn_s"] = float(r["t"][over[0]]) if len(over) else None
+    # optional (slow: the adaptive steps shrink as the forces escalate, > 100 s for 0.1 s): the
+    # escalation at 3x friction with the full model, one decade looser than the reference
+    if cfg.full_escalation_check:
+      rf = run(150.0, 500.0, 0.0, min(0.1, cfg.growth_duration), "full", tol=10 * ref_tol, variant=var3)
+      R["growth"]["variant_3x_friction_full"] = {
+          **summary(rf), "simulated_time_s": rf["simulated_time_s"], "tolerance": 10 * ref_tol,
+          "es_mean_whirl_hz": whirl_metrics(rf["x"][2], rf["y"][2], rf["t"], t_from=t_from)["mean_whirl_hz_overall"],
+          "time_force_first_over_100kn_s": (float(rf["t"][np.nonzero(rf["f"].max(axis=0) > 1e5)[0][0]])
+                                            if (rf["f"] > 1e5).any() else None)}
+
     # 6. cost ------------------------------------------------------------------------------------
     print("6. cost (fresh repeats, 50 Hz no unbalance)", flush=True)
     R["cost"] = {}
@@ -452,17 +555,21 @@ def study(cfg: Config):
                       f"full_tol{ref_tol:g}": dict(model="full", tol=ref_tol),
                       "full_tol1e-09": dict(model="full", tol=1e-9)}.items():
         walls, steps, pk = [], None, None
-        for _ in range(cfg.repeats):
-            r = run(50.0, 0.0, 0.0, D, fresh=True, **kw)
-            walls.append(r["wall_time_s"])
-            steps = r["steps"]
-            pk = peaks(r)
+        for i in range(cfg.repeats):
+            ckey = ("cost", label, D, i)
+            if ckey not in CACHE:
+                r = run(50.0, 0.0, 0.0, D, fresh=True, **kw)
+                CACHE[ckey] = {"wall_time_s": r["wall_time_s"], "steps": r["steps"], "peaks": peaks(r)}
+            c = CACHE[ckey]
+            walls.append(c["wall_time_s"])
+            steps = c["steps"]
+            pk = c["peaks"]
         cached = run(50.0, 0.0, 0.0, D, **kw)
         R["cost"][label] = {"wall_times_s": walls, "median_wall_s": statistics.median(walls),
                             "wall_per_simulated_s": statistics.median(walls) / D,
                             "real_time_factor": D / statistics.median(walls),
                             "steps": steps, "us_per_step": 1e6 * statistics.median(walls) / steps,
-                            "deterministic": pk == peaks(cached)}
+                            "deterministic": None if pk is None else pk == peaks(cached)}
     R["machine"]["loadavg_end"] = os.getloadavg()
     return R
 
@@ -604,15 +711,16 @@ def figures(cfg: Config, R: dict, out: Path):
         width = 0.8 / len(names)
         for i, name in enumerate(names):
             for j, n in enumerate(TDBS):
-                pk = [p["peak_force_n"][n] / 1e3 for p in ens[name]["per_phase"]]
-                im = [p["impacts"][n] for p in ens[name]["per_phase"]]
+                done = [p for p in ens[name]["per_phase"] if not p["diverged"]]
+                pk = [p["peak_force_n"][n] / 1e3 for p in done]
+                im = [p["impacts"][n] for p in done]
                 xpos = j + (i - (len(names) - 1) / 2) * width
                 for a, vals in [(ax[0], pk), (ax[1], im)]:
                     a.boxplot([vals], positions=[xpos], widths=width * 0.8, showfliers=False,
                               patch_artist=True, boxprops={"facecolor": f"C{i}", "alpha": 0.4},
                               medianprops={"color": f"C{i}"})
                     a.plot(np.full(len(vals), xpos), vals, ".", color=f"C{i}", ms=4,
-                           label=name if j == 0 else None)
+                           label=(f"{name} ({len(done)}/{len(ens[name]['per_phase'])} complete)") if j == 0 else None)
         for a, yl in [(ax[0], "peak force over %g s (kN)" % D), (ax[1], "impacts > 10 kN")]:
             a.set_xticks(range(3), TDBS)
             a.set(ylabel=yl)
@@ -639,7 +747,7 @@ def figures(cfg: Config, R: dict, out: Path):
     # whirl angle at the ES (unwrapped), both models
     for lab, gx, gy, gt, st in [("reduced", G["x"][2], G["y"][2], G["t"], "-"), ("full", Gf["x"][2], Gf["y"][2], Gf["t"], "--")]:
         phi = np.concatenate([[0], np.cumsum(np.angle(np.exp(1j * np.diff(np.arctan2(gy, gx)))))])
-        ax[1].plot(gt, phi / (2 * np.pi), st, label=f"TDB-ES {lab}")
+        ax[1].plot(gt, phi / (2 * np.pi), st, color="C2" if lab == "reduced" else "C3", label=f"TDB-ES {lab}")
     for j, n in enumerate(TDBS[:2]):
         phi = np.concatenate([[0], np.cumsum(np.angle(np.exp(1j * np.diff(np.arctan2(G["y"][j], G["x"][j])))))])
         ax[1].plot(G["t"], phi / (2 * np.pi), ":", color=colors[n], label=f"{n} reduced")
@@ -680,11 +788,12 @@ def tables(cfg: Config, R: dict) -> str:
                      + " | " + (f"{r['max_dr_vs_next_tighter_um']:.1f}" if "max_dr_vs_next_tighter_um" in r else "–") + " |")
         L.append("")
     L.append("### Deterministic windows (full ref vs one decade tighter)\n")
-    L.append("| case | separation (2 um) | window | compared over | max |dr| in window (um) | max |dr| overall (um) |")
-    L.append("|---|---|---|---|---|---|")
+    L.append("| case | separation (2 um) | window | compared over | max |dr| in window (um) | max |dr| overall (um) | growth rate of |dr| (1/s) |")
+    L.append("|---|---|---|---|---|---|---|")
     for ck, w in R["window"].items():
+        g = w["divergence_rate_ref_vs_tighter_per_s"]
         L.append(f"| {ck} | {fmt_time(w['separation_ref_vs_tighter_s'])} | {1e3 * w['window_s']:.0f} ms | {w['compared_over_s']:g} s | "
-                 f"{w['max_dr_in_window_um']:.2f} | {w['max_dr_ref_vs_tighter_um']:.1f} |")
+                 f"{w['max_dr_in_window_um']:.2f} | {w['max_dr_ref_vs_tighter_um']:.1f} | {'–' if g is None else f'{g:.0f}'} |")
     L.append("")
     for sweep in ("modes", "substeps"):
         L.append(f"### Reduced model vs {sweep}\n")
@@ -700,8 +809,17 @@ def tables(cfg: Config, R: dict) -> str:
                          + " | " + "/".join(str(r["impacts"][n]) for n in TDBS) + " (" + "/".join(str(ref_imp[n]) for n in TDBS) + ")"
                          + " | " + "/".join(str(r["window_impacts"][n]) for n in TDBS) + " (" + "/".join(str(r["ref_window_impacts"][n]) for n in TDBS) + ")"
                          + f" | {fmt_time(r['separation_s'])} | {r['orbit_dr_max_um']:.2f} / {r['orbit_dr_rms_um']:.2f}"
-                         + f" | {r['wall_time_s']:.2f} | {'yes' if r['passes_2pct_equal_impacts'] else 'no'} |")
+                         + f" | {r['wall_time_s']:.2f} | {'yes' if r['passes_2pct_equal_impacts'] else 'no'}"
+                         + (f" (diverged at {1e3 * r['simulated_time_s']:.1f} ms)" if r["diverged"] else "") + " |")
             L.append("")
+    L.append("### Robustness of the reduced model (150 Hz, 500 g mm, %d phases, %g s)\n" % (len(cfg.phases), D))
+    L.append("| modes | substeps | diverged | phases (deg) | at (ms) |")
+    L.append("|---|---|---|---|---|")
+    for k_, v in R["robustness"].items():
+        L.append(f"| {v['modes']} | {v['substeps']} | {len(v['diverged_phases_deg'])}/{v['phases']} | "
+                 + ", ".join(f"{p:g}" for p in v["diverged_phases_deg"]) + " | "
+                 + ", ".join(f"{1e3 * t:.1f}" for t in v["diverged_at_s"]) + " |")
+    L.append("")
     for label in ("chosen", "modes16_substeps10"):
         any_row = next(iter(R["cases"].values()))[label]
         L.append(f"### Four cases, {D:g} s: reduced {any_row['modes']} modes / {any_row['substeps']} substeps vs full tol {cfg.ref_tol:g}\n")
@@ -719,14 +837,16 @@ def tables(cfg: Config, R: dict) -> str:
     L.append("### Unbalance-phase statistics (min / median / max)\n")
     for ck, ens in R["phases"].items():
         L.append(f"**{ck.replace('_', ', ')}**, {len(cfg.phases)} phases, {D:g} s\n")
-        L.append("| model | peak CD1 (kN) | peak CD2 (kN) | peak ES (kN) | impacts CD1 | impacts CD2 | impacts ES |")
-        L.append("|---|---|---|---|---|---|---|")
+        L.append("| model | complete runs | peak CD1 (kN) | peak CD2 (kN) | peak ES (kN) | impacts CD1 | impacts CD2 | impacts ES | per-phase max abs peak err % CD1/CD2/ES | phases with equal impacts |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|")
         for name, e in ens.items():
             if not (isinstance(e, dict) and "per_phase" in e):
                 continue
-            L.append(f"| {name} | " + " | ".join(
+            pe = e.get("per_phase_max_abs_peak_err_pct")
+            extra = (" | " + " / ".join(f"{pe[n]:.2f}" for n in TDBS) + f" | {e['phases_with_equal_impacts']}") if pe else " | – | –"
+            L.append(f"| {name} | {e['n_complete']}/{len(e['per_phase'])} | " + " | ".join(
                 f"{e['peak_force_n'][n]['min'] / 1e3:.1f} / {e['peak_force_n'][n]['median'] / 1e3:.1f} / {e['peak_force_n'][n]['max'] / 1e3:.1f}" for n in TDBS)
-                + " | " + " | ".join(f"{e['impacts'][n]['min']:.0f} / {e['impacts'][n]['median']:.1f} / {e['impacts'][n]['max']:.0f}" for n in TDBS) + " |")
+                + " | " + " | ".join(f"{e['impacts'][n]['min']:.0f} / {e['impacts'][n]['median']:.1f} / {e['impacts'][n]['max']:.0f}" for n in TDBS) + extra + " |")
         seps = [s for s in ens["separation_reduced_vs_full_s"]]
         L.append("")
         L.append("separation reduced vs full per phase (ms): " + ", ".join("–" if s is None else f"{1e3 * s:.1f}" for s in seps))
@@ -751,13 +871,31 @@ def tables(cfg: Config, R: dict) -> str:
             L.append(f"| {n} | {lab} | {w['net_revolutions']:+.1f} | {w['mean_whirl_hz_overall']:+.1f} | "
                      f"{'–' if ff is None else f'{ff:.2f}'} | {w['contact_fraction']:.2f} | {w['max_radius_um']:.0f} | {vr} |")
     L.append("")
+    L.append(f"#### Variants (reduced {M}/{S}, phase 0, {g['duration_s']:g} s)\n")
+    L.append("| variant | simulated (s) | peak CD1 / CD2 / ES (kN) | impacts | max first / second half ES (kN) | ES mean whirl (Hz) | first > 100 kN | diverged |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for name, v in g.get("variants", {}).items():
+        L.append(f"| {name} | {v['simulated_time_s']:.3f} | " + " / ".join(k(v["peak_force_n"][n]) for n in TDBS)
+                 + " | " + "/".join(str(v["impacts"][n]) for n in TDBS)
+                 + f" | {v['max_first_half_n'][2] / 1e3:.1f} / {v['max_second_half_n'][2] / 1e3:.1f} | {v['es_mean_whirl_hz']:+.1f} | "
+                 + fmt_time(v.get("time_force_first_over_100kn_s")) + " | "
+                 + ("yes" if v["diverged"] else "no") + " |")
+    L.append("")
+    v = g.get("variant_3x_friction_full")
+    if v:
+        L.append(f"full model, 3x friction, tol {v['tolerance']:g}: simulated {v['simulated_time_s']:.3f} s, peaks "
+                 + " / ".join(k(v["peak_force_n"][n]) for n in TDBS) + " kN, impacts " + "/".join(str(v["impacts"][n]) for n in TDBS)
+                 + f", ES mean whirl {v['es_mean_whirl_hz']:+.1f} Hz, first > 100 kN at "
+                 + ("never" if v["time_force_first_over_100kn_s"] is None else f"{1e3 * v['time_force_first_over_100kn_s']:.1f} ms")
+                 + (f", diverged: {v['diverged']}" if v["diverged"] else ""))
+        L.append("")
     L.append("### Cost (50 Hz, no unbalance, %g s; median of %d fresh runs)\n" % (D, cfg.repeats))
     L.append("| model | wall times (s) | median wall / simulated s | x real time | steps | us / step |")
     L.append("|---|---|---|---|---|---|")
     for name, c in R["cost"].items():
         L.append(f"| {name} | " + ", ".join(f"{w:.3f}" for w in c["wall_times_s"])
                  + f" | {c['wall_per_simulated_s']:.3f} | {c['real_time_factor']:.2f} | {c['steps']} | {c['us_per_step']:.2f} |")
-    return "\n".join(L)
+    return "\n".join(L).replace("|dr|", "\\|Δr\\|")  # a bare | would split the table cell
 
 
 def jsonable(o):
@@ -777,9 +915,12 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help="short smoke run")
     p.add_argument("--out", type=Path, default=None, help="output directory (default: next to this file; "
                                                            "--quick: a temporary directory)")
+    p.add_argument("--full-escalation-check", action="store_true",
+                   help="also run the 3x-friction drop with the full model (slow, > 100 s)")
     p.add_argument("--cache", type=Path, default=None, help="pickle of the runs, reused if present")
     a = p.parse_args(argv)
     cfg = Config(a.quick)
+    cfg.full_escalation_check = a.full_escalation_check
     out = a.out or (Path(tempfile.mkdtemp(prefix="rotor_gym_convergence_quick_")) if a.quick else HERE)
     out.mkdir(parents=True, exist_ok=True)
     if a.cache and a.cache.exists():

@@ -184,3 +184,15 @@ fn divergence_stops_the_simulation_with_finite_output() {
     let (q, v) = sim.physical_state();
     assert!(q.iter().chain(v.iter()).all(|x| x.is_finite()));
 }
+
+/// The 150 Hz, 500 g mm drop at phase 270° made the fixed-step contact iteration fail at
+/// 86.5 ms before failed steps were bisected (docs/convergence.md, robustness).
+#[test]
+fn reduced_model_survives_grazing_contact_at_150_hz() {
+    let rotor = presets::load("paper").unwrap();
+    let unbalance = Unbalance { node: 75, magnitude: 5e-4, phase: 270f64.to_radians() };
+    let options = SimOptions { spin: 2.0 * PI * 150.0, unbalance: Some(unbalance), ..SimOptions::default() };
+    let report = run_drop(&rotor, options, 0.1).unwrap();
+    assert!(report.diverged.is_none(), "{:?}", report.diverged);
+    assert!((report.simulated_time_s - 0.1).abs() < 1e-9);
+}

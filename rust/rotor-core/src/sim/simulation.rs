@@ -125,6 +125,8 @@ pub struct Simulation {
 
 /// Deepest step level of the adaptive full model: T_c / 2^20 ≈ 0.1 ns at 10 kHz.
 const MAX_LEVEL: u32 = 20;
+/// Deepest bisection of a fixed step whose contact iteration failed (h / 1024).
+const MAX_BISECTIONS: u32 = 10;
 
 impl Simulation {
     pub fn new(rotor: &Rotor, options: SimOptions) -> Result<Self, RotorError> {
@@ -298,14 +300,30 @@ impl Simulation {
         Ok(())
     }
 
-    /// One accepted step to `t_end` of length h; updates statistics and checks divergence.
+    /// One step to `t_end` of length h; updates statistics and checks divergence. If the
+    /// contact iteration fails (it can at a grazing first touch, where the force law has a
+    /// kink), the step is retried as two half steps, recursively down to h / 2^MAX_BISECTIONS;
+    /// in normal operation the cost stays fixed.
     fn substep(&mut self, h: f64, t_end: f64) -> Result<(), RotorError> {
+        self.substep_bisecting(h, t_end, 0)
+    }
+
+    fn substep_bisecting(&mut self, h: f64, t_end: f64, depth: u32) -> Result<(), RotorError> {
         let f = self.external_local(t_end);
         let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
-        self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces)?;
-        self.time = t_end;
-        self.steps += 1;
-        self.after_step()
+        match self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces) {
+            Ok(_) => {
+                self.time = t_end;
+                self.steps += 1;
+                self.after_step()
+            }
+            Err(_) if depth < MAX_BISECTIONS => {
+                // The state is unchanged on error: redo the interval as two halves.
+                self.substep_bisecting(h / 2.0, t_end - h / 2.0, depth + 1)?;
+                self.substep_bisecting(h / 2.0, t_end, depth + 1)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     fn adaptive_period(&mut self, tolerance: f64) -> Result<(), RotorError> {
