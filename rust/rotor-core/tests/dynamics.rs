@@ -177,7 +177,9 @@ fn divergence_stops_the_simulation_with_finite_output() {
             break;
         }
     }
-    let SimError::Diverged(message) = error.expect("the simulation must report divergence");
+    let Some(SimError::Diverged(message)) = error else {
+        panic!("the simulation must report divergence, got {error:?}");
+    };
     assert!(message.contains("penetration") || message.contains("non-finite") || message.contains("Newton"), "{message}");
     assert!(sim.step().is_err(), "a diverged simulation stays stopped");
     assert!(sim.sensors().iter().all(|v| v.is_finite()));
