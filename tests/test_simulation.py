@@ -147,6 +147,9 @@ def test_run_records_every_period(paper):
     np.testing.assert_allclose(np.diff(rec["time_s"]), 1e-4, rtol=1e-9)
     assert rec["sensors_m"].shape == rec["currents_a"].shape == (101, 6)
     assert rec["tdb_penetration_m"].shape == (101, 3)
-    # Free fall at first: penetration starts at -c and grows; contact within 10 ms.
-    assert rec["tdb_penetration_m"][0] == pytest.approx([-2e-4] * 3, abs=1e-6)
+    # Levitated with the sensors at zero, the TDB journals sit within a few µm of the centre
+    # (the shaft bends under gravity), so the penetration starts near -c; contact within 10 ms.
+    r0 = np.hypot(rec["tdb_x_m"][0], rec["tdb_y_m"][0])
+    assert (r0 < 1e-5).all()
+    np.testing.assert_allclose(rec["tdb_penetration_m"][0], r0 - 2e-4, rtol=0, atol=1e-15)
     assert (rec["tdb_penetration_m"][-1] > -1e-5).any()
