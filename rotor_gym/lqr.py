@@ -36,7 +36,7 @@ class LqrWeights:
 
     displacement_m: float = 5e-6
     """Acceptable sensor displacement (m)."""
-    integral_m_s: float = 2e-7
+    integral_m_s: float = 5e-8
     """Acceptable integral of the sensor displacement (m s)."""
     current_a: float = 2.0
     """Acceptable control current (A)."""
