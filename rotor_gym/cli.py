@@ -7,6 +7,12 @@ Subcommands::
                                        [--modes N] [--json] [--plot FILE.png]
     rotor-gym drop     [ROTOR_OR_PRESET] [--speed-hz 50] [--unbalance-gmm 0] [--phase-deg 0]
                                        [--duration 0.5] [--model reduced|full] [--json] [--plot DIR]
+    rotor-gym lqr      [ROTOR_OR_PRESET] [--speed-hz 0] [--json]
+    rotor-gym levitate [ROTOR_OR_PRESET] [--speed-hz 0] [--duration 0.5] [--json] [--plot DIR]
+    rotor-gym dropdown [ROTOR_OR_PRESET] [--speed-hz 50] [--unbalance-gmm 0] [--phase-deg 0] [--duration 1.0]
+                                       [--json] [--plot DIR]
+    rotor-gym sweep    [ROTOR_OR_PRESET] [--speeds-hz 50,100,150] [--phases 16] [--unbalance-gmm 500]
+                                       [--duration 1.0] [--csv F] [--json] [--plot DIR]
 
 ``ROTOR_OR_PRESET`` is a path to a rotor TOML file or the name of a shipped preset
 (``rotor-gym modal paper``); see ``Rotor.load``.
@@ -25,7 +31,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from rotor_gym import drop_command
+from rotor_gym import drop_command, study_commands
 
 #: Default Campbell speeds [Hz] when neither --speeds-hz nor --max-speed-hz is given.
 DEFAULT_CAMPBELL_SPEEDS_HZ = (0.0, 50.0, 100.0, 150.0)
@@ -128,6 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     campbell.set_defaults(func=_cmd_campbell)
 
     drop_command.add_parser(sub, rotor_help, _finite_float, MissingDependencyError)
+    study_commands.add_parsers(sub, rotor_help, _finite_float, _positive_int, _speed_list, MissingDependencyError)
     return parser
 
 

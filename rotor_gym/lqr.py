@@ -166,3 +166,44 @@ def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float = 1e-4
     p_kf = sla.solve_discrete_are(a.T, c.T, w, v)
     observer = p_kf @ c.T @ np.linalg.inv(c @ p_kf @ c.T + v)
     return LqrDesign(sample_time, float(speed_hz), float(cutoff_hz), weights, a, b, c, gain, observer, np.asarray(static))
+
+
+def controller_transfer(design: LqrDesign, z: complex) -> np.ndarray:
+    """K(z): sensor signals -> current deviations, including the applied-current feedback of the
+    controller state (no saturation): x+ = (A + B_u C) x + (B_y + B_u D) y, u = C x + D y."""
+    m = design.controller_matrices()
+    a = m["a"] + m["b_u"] @ m["c"]
+    b = m["b_y"] + m["b_u"] @ m["d"]
+    return m["c"] @ np.linalg.solve(z * np.eye(a.shape[0]) - a, b) + m["d"]
+
+
+def sensitivity_peaks(design: LqrDesign, plant: dict[str, np.ndarray], n_frequencies: int = 400) -> np.ndarray:
+    """Peak over frequency (up to Nyquist) of each loop's input sensitivity |S_jj|, S = (I - K P)^-1
+    with the loop broken at the current input j of the AMB axis j (ISO 14839-3 measures the
+    sensitivity by injecting at the controller output). Shape (n_loops,), linear (not dB)."""
+    a_p, b_p, c_p = discretise(*state_space(plant), design.sample_time)
+    nyquist = 0.5 / design.sample_time
+    freqs = np.geomspace(1.0, nyquist * 0.999, n_frequencies)
+    peaks = np.zeros(b_p.shape[1])
+    eye_p = np.eye(a_p.shape[0])
+    for f in freqs:
+        z = np.exp(2j * np.pi * f * design.sample_time)
+        p_z = c_p @ np.linalg.solve(z * eye_p - a_p, b_p)
+        s = np.linalg.inv(np.eye(b_p.shape[1]) - controller_transfer(design, z) @ p_z)
+        peaks = np.maximum(peaks, np.abs(np.diag(s)))
+    return peaks
+
+
+def pole_table(poles_z: np.ndarray, sample_time: float) -> list[dict[str, float]]:
+    """Discrete poles as continuous-equivalent s = ln(z)/T: frequency (Hz), damping ratio, |z|;
+    one entry per conjugate pair (Im s >= 0), least damped first."""
+    s = np.log(poles_z.astype(complex)) / sample_time
+    rows = []
+    for z, sv in zip(poles_z, s):
+        if sv.imag < 0:
+            continue
+        wn = abs(sv)
+        rows.append({"frequency_hz": float(wn / (2 * np.pi)), "damped_frequency_hz": float(sv.imag / (2 * np.pi)),
+                     "damping_ratio": float(-sv.real / wn) if wn > 0 else 1.0, "magnitude": float(abs(z))})
+    rows.sort(key=lambda r: r["damping_ratio"])
+    return rows

@@ -2,6 +2,7 @@
 //! result dataclasses) live in the `rotor_gym` package; this crate only wraps and converts.
 
 mod convert;
+mod dropdown;
 mod errors;
 mod rotor;
 mod simulation;
@@ -14,6 +15,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<rotor::PyRotor>()?;
     m.add_class::<simulation::PySimulation>()?;
     m.add_function(wrap_pyfunction!(simulation::drop, m)?)?;
+    m.add_function(wrap_pyfunction!(dropdown::dropdown_batch, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

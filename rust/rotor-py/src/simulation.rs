@@ -19,7 +19,7 @@ use std::sync::Mutex;
 
 /// Options shared by `Simulation(...)` and `drop(...)`.
 #[allow(clippy::too_many_arguments)]
-fn options(
+pub(crate) fn options(
     rotor: &PyRotor,
     speed_hz: f64,
     model: &str,
@@ -135,7 +135,7 @@ fn sim_error(py: Python<'_>, e: SimError, time: Option<f64>) -> PyErr {
     }
 }
 
-fn matrix_from(name: &str, a: PyReadonlyArray2<'_, f64>) -> PyResult<DMatrix<f64>> {
+pub(crate) fn matrix_from(name: &str, a: PyReadonlyArray2<'_, f64>) -> PyResult<DMatrix<f64>> {
     let v = a.as_array();
     let (r, c) = v.dim();
     if v.iter().any(|x| !x.is_finite()) {
@@ -144,7 +144,7 @@ fn matrix_from(name: &str, a: PyReadonlyArray2<'_, f64>) -> PyResult<DMatrix<f64
     Ok(DMatrix::from_fn(r, c, |i, j| v[(i, j)]))
 }
 
-fn vector_from(name: &str, a: PyReadonlyArray1<'_, f64>) -> PyResult<DVector<f64>> {
+pub(crate) fn vector_from(name: &str, a: PyReadonlyArray1<'_, f64>) -> PyResult<DVector<f64>> {
     let v = a.as_array();
     if v.iter().any(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!("{name}: expected finite values, got NaN or inf")));
@@ -335,7 +335,7 @@ impl PySimulation {
 }
 
 /// Recording → dict of fresh 2-D arrays (samples × channels) plus `time_s`.
-fn recording_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn recording_dict<'py>(py: Python<'py>, r: &Recording) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("time_s", convert::vector(py, r.time_s.clone()))?;
     for (key, rows) in [

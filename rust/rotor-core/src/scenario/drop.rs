@@ -34,7 +34,7 @@ pub struct DropReport {
     pub trace: Recording,
 }
 
-fn tdb_reports(rotor: &Rotor, stats: &[TdbStats]) -> Vec<TdbReport> {
+pub(crate) fn tdb_reports(rotor: &Rotor, stats: &[TdbStats]) -> Vec<TdbReport> {
     rotor
         .tdbs
         .iter()

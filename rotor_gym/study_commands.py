@@ -1,0 +1,227 @@
+"""``rotor-gym lqr | levitate | dropdown | sweep``: the LQR baseline and the paper's study."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib.util
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+MATPLOTLIB_HINT = "install matplotlib (pip install 'rotor_gym[plot]')"
+
+
+def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float], positive_int: Callable[[str], int],
+                speed_list: Callable[[str], list[float]], missing: type[Exception]) -> None:
+    def rotor_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument("rotor", metavar="ROTOR_OR_PRESET", nargs="?", default="paper", help=rotor_help + " (default paper)")
+
+    p = sub.add_parser("lqr", help="design the LQR baseline; closed-loop poles and sensitivity peaks",
+                       description="LQR + integral action + Kalman observer on the reduced model (scipy); reports "
+                                   "the least-damped closed-loop poles on the simulation model and each AMB loop's "
+                                   "input-sensitivity peak (ISO 14839-3 zone A: <= 3, i.e. 9.5 dB).")
+    rotor_arg(p)
+    p.add_argument("--speed-hz", type=finite_float, default=0.0, help="design speed in Hz (default 0)")
+    p.add_argument("--json", action="store_true", help="print the design report as JSON")
+    p.set_defaults(func=lambda a: _cmd_lqr(a))
+
+    p = sub.add_parser("levitate", help="lift the rotor from rest on the TDBs with the LQR (paper Fig. 3)")
+    rotor_arg(p)
+    p.add_argument("--speed-hz", type=finite_float, default=0.0, help="spin speed in Hz (default 0)")
+    p.add_argument("--duration", type=finite_float, default=0.5, help="simulated time, s (default 0.5)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", metavar="DIR", default=None, help="write levitation.png into DIR")
+    p.set_defaults(func=lambda a: _cmd_levitate(a, missing))
+
+    p = sub.add_parser("dropdown", help="levitate with the LQR, cut AMB power at 0.5 s, simulate the drop")
+    rotor_arg(p)
+    p.add_argument("--speed-hz", type=finite_float, default=50.0)
+    p.add_argument("--unbalance-gmm", type=finite_float, default=0.0)
+    p.add_argument("--phase-deg", type=finite_float, default=0.0)
+    p.add_argument("--duration", type=finite_float, default=1.0, help="total simulated time, s (default 1.0; power loss at 0.5 s)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", metavar="DIR", default=None, help="write orbits.png and forces.png into DIR")
+    p.set_defaults(func=lambda a: _cmd_dropdown(a, missing))
+
+    p = sub.add_parser("sweep", help="dropdowns over speeds x unbalance phases in parallel (paper Fig. 6, Table 2)")
+    rotor_arg(p)
+    p.add_argument("--speeds-hz", type=speed_list, default=[50.0, 100.0, 150.0], help="comma-separated (default 50,100,150)")
+    p.add_argument("--phases", type=positive_int, default=16, help="unbalance phases over 360 deg (default 16)")
+    p.add_argument("--unbalance-gmm", type=finite_float, default=500.0, help="default 500 (G2.5)")
+    p.add_argument("--duration", type=finite_float, default=1.0, help="total simulated time per case, s (default 1.0)")
+    p.add_argument("--csv", metavar="FILE", default=None, help="write one row per case and TDB")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", metavar="DIR", default=None, help="write sweep.png into DIR")
+    p.set_defaults(func=lambda a: _cmd_sweep(a, missing))
+
+
+def _need_matplotlib(args: argparse.Namespace, missing: type[Exception]) -> None:
+    if getattr(args, "plot", None) is not None and importlib.util.find_spec("matplotlib") is None:
+        raise missing(MATPLOTLIB_HINT)
+
+
+def lqr_report(rotor: Any, speed_hz: float) -> dict[str, Any]:
+    from rotor_gym import Simulation
+    from rotor_gym.lqr import design_lqr, pole_table, sensitivity_peaks
+
+    design = design_lqr(rotor, speed_hz=speed_hz)
+    plant = Simulation(rotor, speed_hz=speed_hz)._sim.linear_model()
+    poles = design.closed_loop_poles(plant)
+    peaks = sensitivity_peaks(design, plant)
+    loops = []
+    for j, amb in enumerate(rotor.ambs):
+        for axis, name in enumerate("xy"):
+            s = float(peaks[2 * j + axis])
+            loops.append({"amb": amb["name"], "axis": name, "sensitivity_peak": s, "sensitivity_peak_db": 20 * math.log10(s),
+                          "iso_14839_zone_a": s <= 3.0})
+    return {"design": design.to_dict(), "max_pole_magnitude": float(np.abs(poles).max()),
+            "stable": bool(np.abs(poles).max() < 1.0), "least_damped_poles": pole_table(poles, design.sample_time)[:10],
+            "loops": loops}
+
+
+def _cmd_lqr(args: argparse.Namespace) -> int:
+    from rotor_gym import Rotor
+
+    report = lqr_report(Rotor.load(args.rotor), args.speed_hz)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"LQR at {args.speed_hz:g} Hz: {report['design']['design_states']} design states, T = "
+          f"{report['design']['sample_time_s'] * 1e6:.0f} us; closed loop {'stable' if report['stable'] else 'UNSTABLE'} "
+          f"(max |z| = {report['max_pole_magnitude']:.6f})")
+    print("least-damped closed-loop poles: " + ", ".join(f"{p['frequency_hz']:.1f} Hz (zeta {p['damping_ratio']:.3f})"
+                                                         for p in report["least_damped_poles"][:5]))
+    for loop in report["loops"]:
+        print(f"  {loop['amb']} {loop['axis']}: sensitivity peak {loop['sensitivity_peak']:.2f} "
+              f"({loop['sensitivity_peak_db']:.1f} dB){'' if loop['iso_14839_zone_a'] else '  (outside zone A)'}")
+    return 0 if report["stable"] else 1
+
+
+def _cmd_levitate(args: argparse.Namespace, missing: type[Exception]) -> int:
+    from rotor_gym import Rotor
+    from rotor_gym.dropdown import dropdown
+
+    _need_matplotlib(args, missing)
+    rotor = Rotor.load(args.rotor)
+    r = dropdown(rotor, args.speed_hz, duration=args.duration, drop_at=args.duration)
+    lev = r.levitation
+    out = {"speed_hz": args.speed_hz, "settling_time_s": lev["settling_time_s"], "settling_band_m": lev["settling_band_m"],
+           "final_currents_a": lev["final_currents_a"], "final_offsets_m": lev["final_offsets_m"], "diverged": r.diverged}
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"levitation from rest at {args.speed_hz:g} Hz: settled in {lev['settling_time_s'] * 1e3:.1f} ms "
+              f"(band {lev['settling_band_m'] * 1e6:.0f} um)")
+        names = [f"{a['name']} {ax}" for a in rotor.ambs for ax in "xy"]
+        for n, i, y in zip(names, lev["final_currents_a"], lev["final_offsets_m"]):
+            print(f"  {n:<12} current {i:7.3f} A   sensor offset {y * 1e6:7.3f} um")
+    if args.plot is not None:
+        _plot_levitation(rotor, lev["trace"], Path(args.plot))
+    return 0 if lev["settling_time_s"] < 0.1 and r.diverged is None else 1
+
+
+def _plot_levitation(rotor: Any, trace: dict[str, Any], directory: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    directory.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(9.0, 6.0), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    names = [f"{a['name']} {ax}" for a in rotor.ambs for ax in "xy"]
+    for k, n in enumerate(names):
+        ax1.plot(trace["time_s"], trace["sensors_m"][:, k] * 1e3, lw=0.8, label=n)
+        ax2.plot(trace["time_s"], trace["currents_a"][:, k], lw=0.8, label=n)
+    ax1.set_ylabel("sensor displacement [mm]")
+    ax2.set_ylabel("control current [A]")
+    ax2.set_xlabel("time [s]")
+    ax1.legend(fontsize="small", ncol=3)
+    for ax in (ax1, ax2):
+        ax.grid(True, alpha=0.3)
+    fig.suptitle("Levitation from rest with the LQR baseline")
+    path = directory / "levitation.png"
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def _cmd_dropdown(args: argparse.Namespace, missing: type[Exception]) -> int:
+    from rotor_gym import Rotor
+    from rotor_gym.drop_command import plot_drop
+    from rotor_gym.dropdown import dropdown
+
+    _need_matplotlib(args, missing)
+    rotor = Rotor.load(args.rotor)
+    drop_at = min(0.5, args.duration)
+    r = dropdown(rotor, args.speed_hz, args.unbalance_gmm, args.phase_deg, duration=args.duration, drop_at=drop_at)
+    if args.json:
+        print(json.dumps(r.to_dict(), indent=2))
+    else:
+        print(f"dropdown: {rotor.name}, {args.speed_hz:g} Hz, {args.unbalance_gmm:g} g mm at {args.phase_deg:g} deg; "
+              f"levitated in {r.levitation['settling_time_s'] * 1e3:.1f} ms, power loss at {r.drop_time_s:.3f} s")
+        print(f"{'TDB':<10} {'peak |F| [kN]':>14} {'peak Fx [kN]':>13} {'peak Fy [kN]':>13} {'impacts >10 kN':>15}")
+        for name, t in r.tdb.items():
+            print(f"{name:<10} {t['peak_force_n'] / 1e3:14.2f} {t['peak_fx_n'] / 1e3:13.2f} {t['peak_fy_n'] / 1e3:13.2f} "
+                  f"{t['impacts_over_10kn']:15d}")
+        if r.diverged:
+            print(f"DIVERGED: {r.diverged}")
+    if args.plot is not None:
+        class _Drop:  # the drop plots take the drop part of the recording
+            trace = r.drop_trace
+        plot_drop(rotor, _Drop, Path(args.plot))
+    return 1 if r.diverged else 0
+
+
+def _cmd_sweep(args: argparse.Namespace, missing: type[Exception]) -> int:
+    from rotor_gym import Rotor
+    from rotor_gym.dropdown import dropdown_batch, summarise, sweep_cases
+
+    _need_matplotlib(args, missing)
+    rotor = Rotor.load(args.rotor)
+    cases = sweep_cases(args.speeds_hz, args.phases, args.unbalance_gmm)
+    results = dropdown_batch(rotor, cases, duration=args.duration, drop_at=min(0.5, args.duration), progress=not args.json)
+    data = {"cases": [{"speed_hz": r.speed_hz, "phase_deg": r.phase_deg, "unbalance_gmm": r.unbalance_gmm, "tdb": r.tdb,
+                       "diverged": r.diverged} for r in results],
+            "summary": summarise(results)}
+    if args.csv:
+        with open(args.csv, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["speed_hz", "phase_deg", "unbalance_gmm", "tdb", "peak_force_n", "peak_fx_n", "peak_fy_n", "impacts_over_10kn"])
+            for c in data["cases"]:
+                for name, t in c["tdb"].items():
+                    w.writerow([c["speed_hz"], c["phase_deg"], c["unbalance_gmm"], name, t["peak_force_n"], t["peak_fx_n"],
+                                t["peak_fy_n"], t["impacts_over_10kn"]])
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        for speed, s in data["summary"].items():
+            print(f"{speed:>6} Hz: critical TDB {s['critical_tdb']} ({s['max_force_n'] / 1e3:.1f} kN), "
+                  f"most impacts > 10 kN at {s['most_impacts_tdb']} ({s['max_impacts']})")
+    if args.plot is not None:
+        _plot_sweep(rotor, data, Path(args.plot))
+    return 1 if any(c["diverged"] for c in data["cases"]) else 0
+
+
+def _plot_sweep(rotor: Any, data: dict[str, Any], directory: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    directory.mkdir(parents=True, exist_ok=True)
+    speeds = sorted({c["speed_hz"] for c in data["cases"]})
+    fig = Figure(figsize=(12.0, 3.2 * len(speeds)), layout="constrained")
+    axes = fig.subplots(len(speeds), 3, squeeze=False)
+    for row, speed in enumerate(speeds):
+        cs = [c for c in data["cases"] if c["speed_hz"] == speed]
+        phases = [c["phase_deg"] for c in cs]
+        for col, (key, label, scale) in enumerate([("peak_fy_n", "max Fy [kN]", 1e-3), ("peak_fx_n", "max Fx [kN]", 1e-3),
+                                                   ("impacts_over_10kn", "impacts > 10 kN", 1.0)]):
+            ax = axes[row, col]
+            for name in cs[0]["tdb"]:
+                ax.plot(phases, [c["tdb"][name][key] * scale for c in cs], "o-", ms=3, label=name)
+            ax.set_title(f"{speed:g} Hz: {label}")
+            ax.set_xlabel("unbalance phase [deg]")
+            ax.grid(True, alpha=0.3)
+        axes[row, 0].legend(fontsize="small")
+    path = directory / "sweep.png"
+    fig.savefig(path, dpi=130)
+    return path

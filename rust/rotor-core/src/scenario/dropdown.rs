@@ -1,0 +1,116 @@
+//! The paper's dropdown (paper §Procedure, Figs. 3–8): the rotor rests on the TDBs, a
+//! controller levitates it, at `levitation_s` the AMB power is cut and the rotor drops.
+//! Cases of a sweep run in parallel (rayon); each case is independent and deterministic, so a
+//! batch gives bit-identical results to the same cases run one by one.
+
+use super::drop::{tdb_reports, TdbReport};
+use crate::control::LinearController;
+use crate::error::RotorError;
+use crate::forces::amb::FaultMode;
+use crate::model::Rotor;
+use crate::sim::{Recording, SimOptions, Simulation};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Levitation phase of a dropdown (paper Fig. 3).
+#[derive(Debug, Clone, Serialize)]
+pub struct LevitationReport {
+    /// Time after which every sensor stays within `band` of its final value (s).
+    pub settling_time_s: f64,
+    /// Settling band (m): 5 % of the smallest TDB clearance.
+    pub settling_band_m: f64,
+    /// Currents at the end of the levitation (A), `[AMB₀ x, AMB₀ y, …]`.
+    pub final_currents_a: Vec<f64>,
+    /// Sensor offsets at the end of the levitation (m).
+    pub final_offsets_m: Vec<f64>,
+    #[serde(skip)]
+    pub trace: Recording,
+}
+
+/// Outcome of one dropdown.
+#[derive(Debug, Clone, Serialize)]
+pub struct DropdownReport {
+    pub levitation: LevitationReport,
+    pub tdb: Vec<TdbReport>,
+    /// Time of the power loss (s).
+    pub drop_time_s: f64,
+    pub simulated_time_s: f64,
+    pub steps: u64,
+    pub diverged: Option<String>,
+    #[serde(skip)]
+    pub drop_trace: Recording,
+}
+
+/// Settling time of recorded sensors: the first time after which all stay within `band` (m)
+/// of their final values.
+pub fn settling_time(rec: &Recording, band: f64) -> f64 {
+    let Some(last) = rec.sensors_m.last() else { return 0.0 };
+    let outside = rec
+        .sensors_m
+        .iter()
+        .rposition(|y| y.iter().zip(last).any(|(a, b)| (a - b).abs() > band));
+    match outside {
+        Some(k) if k + 1 < rec.time_s.len() => rec.time_s[k + 1] - rec.time_s[0],
+        Some(_) => f64::INFINITY,
+        None => 0.0,
+    }
+}
+
+/// One dropdown: rest on the TDBs → `controller` levitates for `levitation_s` → power loss →
+/// `drop_s` of dropping.
+pub fn run_dropdown(
+    rotor: &Rotor,
+    options: SimOptions,
+    controller: &LinearController,
+    levitation_s: f64,
+    drop_s: f64,
+) -> Result<DropdownReport, RotorError> {
+    for (name, v) in [("levitation_s", levitation_s), ("drop_s", drop_s)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(RotorError::InvalidArgument { name: if name == "drop_s" { "drop_s" } else { "levitation_s" }, expected: "a duration in s, >= 0".into(), got: v.to_string() });
+        }
+    }
+    let mut controller = controller.clone();
+    controller.reset();
+    let mut sim = Simulation::new(rotor, options)?;
+    sim.rest_on_tdbs()?;
+    sim.set_fault(FaultMode::None);
+    let period = sim.options().control_period;
+    let (lev_trace, error) = sim.run_recorded((levitation_s / period).round() as usize, Some(&mut controller));
+    let band = 0.05 * rotor.tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min);
+    let levitation = LevitationReport {
+        settling_time_s: settling_time(&lev_trace, band),
+        settling_band_m: band,
+        final_currents_a: sim.currents().to_vec(),
+        final_offsets_m: lev_trace.sensors_m.last().cloned().unwrap_or_default(),
+        trace: lev_trace,
+    };
+    let drop_time_s = sim.time();
+    let (drop_trace, error) = match error {
+        Some(e) => (Recording::default(), Some(e)),
+        None => {
+            sim.set_fault(FaultMode::PowerLoss);
+            sim.reset_stats();
+            sim.run_recorded((drop_s / period).round() as usize, None)
+        }
+    };
+    Ok(DropdownReport {
+        levitation,
+        tdb: tdb_reports(sim.rotor(), sim.tdb_stats()),
+        drop_time_s,
+        simulated_time_s: sim.time(),
+        steps: sim.steps(),
+        diverged: error.map(|e| e.to_string()),
+        drop_trace,
+    })
+}
+
+/// Runs every case in parallel; results in the order of `cases`.
+pub fn run_dropdowns(
+    rotor: &Rotor,
+    cases: &[(SimOptions, LinearController)],
+    levitation_s: f64,
+    drop_s: f64,
+) -> Vec<Result<DropdownReport, RotorError>> {
+    cases.par_iter().map(|(o, c)| run_dropdown(rotor, o.clone(), c, levitation_s, drop_s)).collect()
+}
