@@ -61,6 +61,9 @@ impl Simulation {
 
     /// At rest on the TDBs with the AMBs unpowered: static equilibrium
     /// K q = f_g + Pₙᵀ F_tdb(Pₙ q) by Newton iteration from a rigid drop onto the TDBs.
+    /// Gravity only, no spin in the contact law: a spinning rotor has no static equilibrium on
+    /// the TDBs (friction drives it round), so this is the state from which a spinning rotor is
+    /// released, as in the paper's procedure (rest → levitation).
     pub fn rest_on_tdbs(&mut self) -> Result<(), RotorError> {
         self.set_fault(FaultMode::PowerLoss);
         let n = self.structure().n();
@@ -73,10 +76,10 @@ impl Simulation {
         let c = self.rotor().tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min) + 1e-6;
         let mut q = self.rigid_translation_y(-c);
         let k = self.current_stiffness_matrix().clone();
-        let g = self.external_now();
+        let g = self.structure().gravity.clone();
         for _ in 0..100 {
             let u = &p * &q;
-            let f = DVector::from_vec(self.nonlinear_forces_at(&u));
+            let f = DVector::from_vec(self.static_nonlinear_forces_at(&u));
             let residual = &k * &q - &g - pn.transpose() * &f;
             // Jacobian of the TDB forces (static: zero velocity), forward differences.
             let mut jf = DMatrix::zeros(rows.len(), rows.len());
@@ -84,7 +87,7 @@ impl Simulation {
                 let mut up = u.clone();
                 let du = 1e-10;
                 up[rows[jcol]] += du;
-                let fp = self.nonlinear_forces_at(&up);
+                let fp = self.static_nonlinear_forces_at(&up);
                 for i in 0..rows.len() {
                     jf[(i, jcol)] = (fp[i] - f[i]) / du;
                 }

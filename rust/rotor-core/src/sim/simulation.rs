@@ -480,16 +480,15 @@ impl Simulation {
         &self.nonlinear_rows
     }
 
-    pub(crate) fn nonlinear_forces_at(&self, u_local: &DVector<f64>) -> Vec<f64> {
+    /// Nonlinear local forces of a non-rotating rotor at rest (zero velocity, no spin, so no
+    /// friction) at the local displacements `u_local`.
+    pub(crate) fn static_nonlinear_forces_at(&self, u_local: &DVector<f64>) -> Vec<f64> {
         let u: Vec<f64> = self.nonlinear_rows.iter().map(|&r| u_local[r]).collect();
         let w = vec![0.0; u.len()];
         let mut f = vec![0.0; u.len()];
-        self.forces().nonlinear(&u, &w, &mut f);
+        let forces = Forces { spin: 0.0, ..self.forces() };
+        forces.nonlinear(&u, &w, &mut f);
         f
-    }
-
-    pub(crate) fn external_now(&self) -> DVector<f64> {
-        self.external(self.time)
     }
 
     /// Stiffness with the AMB negative stiffness of a fault mode (generalised coordinates).
