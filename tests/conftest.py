@@ -29,3 +29,11 @@ def load_reference():
         return json.loads((DATA_DIR / name / "reference.json").read_text())
 
     return load
+
+
+@pytest.fixture(scope="session")
+def paper():
+    """The ``paper`` preset (immutable, shared by every test)."""
+    from rotor_gym import Rotor
+
+    return Rotor.preset("paper")

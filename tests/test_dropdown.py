@@ -15,10 +15,6 @@ from rotor_gym.lqr import design_lqr
 G = 9.80665
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return rg.Rotor.preset("paper")
-
 
 @pytest.fixture(scope="module")
 def design50(paper):

@@ -31,10 +31,6 @@ def _has_value(entry, expected: float) -> bool:
     return any(math.isclose(abs(x), expected, rel_tol=1e-9) for x in _numbers(entry))
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return Rotor.preset("paper")
-
 
 def test_presets_listed():
     names = Rotor.presets()

@@ -15,10 +15,6 @@ from rotor_gym.cli import main
 G = 9.80665
 
 
-@pytest.fixture(scope="module")
-def paper():
-    return rg.Rotor.preset("paper")
-
 
 def test_static_levitation_currents_carry_the_weight(paper):
     sim = rg.Simulation(paper, speed_hz=50.0, unbalance_gmm=0.0)
