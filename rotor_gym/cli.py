@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from rotor_gym import drop_command, study_commands
+from rotor_gym._core import RotorGymError
 
 #: Default Campbell speeds [Hz] when neither --speeds-hz nor --max-speed-hz is given.
 DEFAULT_CAMPBELL_SPEEDS_HZ = (0.0, 50.0, 100.0, 150.0)
@@ -360,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MissingDependencyError as exc:
         print(f"rotor-gym: error: {exc}", file=sys.stderr)
         return 1
-    except (ValueError, OSError) as exc:  # RotorFileError is a ValueError; FileNotFoundError an OSError
+    except (ValueError, OSError, RotorGymError) as exc:  # RotorFileError is a ValueError; FileNotFoundError an OSError
         print(f"rotor-gym: error: {exc}", file=sys.stderr)
         return 2
 

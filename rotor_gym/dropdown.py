@@ -51,6 +51,10 @@ def dropdown_batch(rotor: Rotor, cases: Sequence[dict[str, float]], *, duration:
     """Runs dropdown cases ({speed_hz, unbalance_gmm, phase_deg}) in parallel: rest on the TDBs,
     LQR levitation (designed at each case's speed), power loss at ``drop_at`` s, until
     ``duration`` s. Results are bit-identical to running the cases one by one."""
+    if not (duration > 0.0):
+        raise ValueError(f"duration: expected a positive duration in s, got {duration}")
+    if not rotor.ambs:
+        raise ValueError(f"rotor: expected at least one [[amb]] entry to levitate '{rotor.name}', got none")
     if not (0.0 <= drop_at <= duration):
         raise ValueError(f"drop_at: expected a time between 0 and duration = {duration} s, got {drop_at}")
     designs = dict(designs or {})

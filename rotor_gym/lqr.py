@@ -138,6 +138,8 @@ def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float = 1e-4
                weights: LqrWeights | None = None, plant: dict[str, np.ndarray] | None = None) -> LqrDesign:
     """Designs the controller for ``rotor`` at ``speed_hz`` (gyroscopic terms at that speed)."""
     weights = weights or LqrWeights()
+    if not rotor.ambs:
+        raise ValueError(f"rotor: expected at least one [[amb]] entry for an AMB controller on '{rotor.name}', got none")
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ValueError(f"sample_time: expected a positive control period in s, got {sample_time}")
     if not (np.isfinite(cutoff_hz) and cutoff_hz > 0):

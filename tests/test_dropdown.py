@@ -75,3 +75,18 @@ def test_cli_sweep_json_schema(capsys, tmp_path):
     assert set(data["cases"][0]) >= {"speed_hz", "phase_deg", "unbalance_gmm", "tdb"}
     assert set(data["summary"]["50"]) == {"critical_tdb", "max_force_n", "most_impacts_tdb", "max_impacts"}
     assert len(csv_path.read_text().splitlines()) == 1 + 2 * 3
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["dropdown", "uniform-beam", "--duration", "0.1"], "amb"),
+        (["levitate", "--duration", "-1"], "duration"),
+        (["lqr", "ross-example"], "amb"),
+        (["drop", "ross-example"], "amb"),
+    ],
+)
+def test_cli_study_commands_reject_bad_input_without_traceback(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("rotor-gym: error:") and message in err and "Traceback" not in err

@@ -32,7 +32,8 @@ pub fn craig_bampton(mats: &GlobalMatrices, boundary: &[usize], modes: usize) ->
     let m_ii = sub(&mats.mass, &interior, &interior);
     let chol_k = k_ii.clone().cholesky().ok_or_else(|| RotorError::Numerical {
         what: "Craig-Bampton reduction",
-        detail: "interior stiffness K_II is singular: the boundary DoFs do not fix the rotor".into(),
+        detail: "interior stiffness K_II is singular: the boundary DoFs (TDB, AMB, sensor and unbalance nodes) do not \
+                 fix the rotor's rigid-body motion; give the rotor [[tdb]]/[[amb]] entries at two or more nodes, or use the full model".into(),
     })?;
     let psi = -chol_k.solve(&k_ib);
 
