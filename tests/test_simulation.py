@@ -35,23 +35,23 @@ def test_static_levitation_currents_carry_the_weight(paper):
 
 
 def test_free_fall_until_first_touch(paper):
-    """After the power loss the rotor falls freely: y(t) = -g t^2 / 2 at the TDB nodes until
-    contact (0.2 mm clearance: t = sqrt(2 c / g) = 6.39 ms)."""
+    """After the power loss, before any contact, the centre of mass falls freely:
+    y_cm(t) - y_cm(0) = -g t^2 / 2 (Newton's law for the whole rotor; the shaft's elastic vibration
+    does not move the centre of mass). Rayleigh alpha damps the rigid translation by ~alpha t/3."""
     sim = rg.Simulation(paper, speed_hz=0.0, unbalance_gmm=0.0)
     sim.levitate_static()
+    m = paper.matrices()["M"]
+    u_y = np.zeros(paper.n_dof)
+    u_y[1::4] = 1.0
+    y_cm = lambda q: u_y @ m @ q / paper.total_mass  # noqa: E731
+    q0, _ = sim.state()
     sim.fault = "power_loss"
     assert sim.fault == "power_loss"
-    sim.step(40)  # 4 ms, before contact
-    t = sim.time
-    y = [f["penetration"] for f in sim.tdb_forces()]
-    # Starting from a bent static shape the fall is rigid to first order: penetration = |y| - c.
-    for f, tdb in zip(sim.tdb_forces(), paper.tdbs):
-        assert f["fx"] == 0.0 and f["fy"] == 0.0
+    sim.step(40)  # 4 ms, before contact (0.2 mm clearance: first touch after ~6.4 ms)
+    assert all(f["fx"] == 0.0 and f["fy"] == 0.0 and f["penetration"] < 0 for f in sim.tdb_forces())
     q, _ = sim.state()
-    for tdb in paper.tdbs:
-        y_node = q[4 * tdb["node"] + 1]
-        assert y_node == pytest.approx(-0.5 * G * t * t, rel=0.05), tdb["name"]
-    assert all(p < 0 for p in y)
+    t = sim.time
+    assert y_cm(q) - y_cm(q0) == pytest.approx(-0.5 * G * t * t, rel=0.01)
 
 
 def test_drop_result_schema_and_physics(paper):
