@@ -209,3 +209,46 @@ def pole_table(poles_z: np.ndarray, sample_time: float) -> list[dict[str, float]
                      "damping_ratio": float(-sv.real / wn) if wn > 0 else 1.0, "magnitude": float(abs(z))})
     rows.sort(key=lambda r: r["damping_ratio"])
     return rows
+
+
+class LqrPolicy:
+    """The LQR baseline as a policy with the stable-baselines3 interface
+    ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``.
+
+    ``obs``: sensor signals ``[S0 x, S0 y, ...]`` in m, shape (p,) or (n_envs, p).
+    ``action``: currents / ``max_current`` in [-1, 1] (clipped), shape (m,) or (n_envs, m) —
+    the same controller that :meth:`LqrDesign.install` runs inside the simulation; the state
+    returned is the controller state [x_hat; z] per environment (pass it back next call), reset
+    where ``episode_start`` is true. The Gymnasium environments wrap their observations into this
+    form; the applied current is taken as the clipped command (what the amplifier delivers).
+    """
+
+    def __init__(self, design: LqrDesign, max_current: np.ndarray | float):
+        self.design = design
+        self._m = design.controller_matrices()
+        self.max_current = np.broadcast_to(np.asarray(max_current, dtype=float), self._m["u0"].shape).copy()
+
+    @property
+    def n_states(self) -> int:
+        return self._m["a"].shape[0]
+
+    def initial_state(self, n_envs: int = 1) -> np.ndarray:
+        return np.zeros((n_envs, self.n_states))
+
+    def predict(self, obs: Any, state: np.ndarray | None = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        y = np.asarray(obs, dtype=float)
+        single = y.ndim == 1
+        y = np.atleast_2d(y)
+        p = self._m["b_y"].shape[1]
+        if y.shape[1] != p or not np.isfinite(y).all():
+            raise ValueError(f"obs: expected finite sensor signals of shape ({p},) or (n_envs, {p}), got {np.shape(obs)}")
+        x = self.initial_state(y.shape[0]) if state is None else np.array(state, dtype=float, copy=True).reshape(y.shape[0], -1)
+        if episode_start is not None:
+            x[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        m = self._m
+        u = x @ m["c"].T + y @ m["d"].T + m["u0"]
+        applied = np.clip(u, -self.max_current, self.max_current)
+        x_next = x @ m["a"].T + y @ m["b_y"].T + (applied - m["u0"]) @ m["b_u"].T
+        action = applied / self.max_current
+        return (action[0] if single else action), x_next

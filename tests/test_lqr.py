@@ -88,3 +88,33 @@ def test_levitation_from_rest_settles_within_100_ms(paper, design):
     lift = (ki * rec["currents_a"][-1][1::2] + ks * y_act).sum()
     assert lift == pytest.approx(paper.total_mass * G, rel=0.01)
     assert all(f["normal"] == 0.0 for f in sim.tdb_forces()), "off the TDBs"
+
+
+def test_policy_predict_reproduces_the_controller_inside_the_simulation(paper, design):
+    """The same LQR run through predict() step by step (numpy) and inside Rust (nalgebra)."""
+    from rotor_gym.lqr import LqrPolicy
+
+    i_max = np.array([a["max_current"] for a in paper.ambs for _ in "xy"])
+    policy = LqrPolicy(design, i_max)
+    inside = rg.Simulation(paper, speed_hz=0.0, unbalance_gmm=0.0)
+    outside = rg.Simulation(paper, speed_hz=0.0, unbalance_gmm=0.0)
+    for sim in (inside, outside):
+        sim.rest_on_tdbs()
+        sim.fault = "none"
+    design.install(inside)
+    rec = inside.run(600)  # 60 ms of the lift-off, saturating currents included
+    state = None
+    currents = []
+    for _ in range(600):
+        action, state = policy.predict(outside.sensors(), state)
+        assert np.all(np.abs(action) <= 1.0)
+        outside.set_currents(action * i_max)
+        currents.append(outside.currents.copy())
+        outside.step()
+    np.testing.assert_allclose(np.array(currents), rec["currents_a"][1:], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(outside.sensors(), inside.sensors(), rtol=0, atol=1e-9)
+    # Batched and reset semantics.
+    a2, s2 = policy.predict(np.zeros((2, 6)), None, episode_start=[True, True])
+    assert a2.shape == (2, 6) and s2.shape == (2, policy.n_states)
+    with pytest.raises(ValueError, match="obs"):
+        policy.predict(np.full(6, np.nan))
