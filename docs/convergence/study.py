@@ -5,6 +5,7 @@ statistics in the chaotic regime, a growth check of the TDB forces, and the cost
 
     python docs/convergence/study.py            # the study of docs/convergence.md (~16 min, 1 core)
     python docs/convergence/study.py --quick    # smoke run: short drops, few phases (~1 min)
+    python docs/convergence/study.py --cache C.pkl --choice 32 10   # tables for a given reduced configuration
 
 Writes ``results.json`` (the numbers of every table in docs/convergence.md) and the figures ``*.png``
 next to this file (``--quick``: into ``--out``, default a temporary directory, so a smoke run
@@ -67,6 +68,7 @@ class Config:
         self.growth_duration = 0.2 if quick else 1.0
         self.repeats = 1 if quick else 3
         self.full_escalation_check = False  # --full-escalation-check
+        self.choice = None  # --choice MODES SUBSTEPS: override the automatic choice (None: automatic)
         self.robust_grid = [(16, 10), (32, 10)] if quick else [(16, 10), (24, 10), (32, 5), (32, 10), (32, 20),
                                                                 (48, 10), (48, 20)]
 
@@ -373,7 +375,8 @@ def study(cfg: Config):
     # within 2 % of the full reference, equal impact counts) at 10 substeps. The 150 Hz/500 g mm
     # case is chaotic after ~30-50 ms, so it is judged statistically (section 4), not here.
     m_ok = [row["modes"] for row in R["modes"]["50Hz_0gmm"] if row["passes_2pct_equal_impacts"]]
-    best_modes = m_ok[0] if m_ok else cfg.modes[-1]
+    auto_modes = m_ok[0] if m_ok else None  # None: no mode count passes
+    best_modes = cfg.choice[0] if cfg.choice else (auto_modes or cfg.modes[-1])
     for case in [(50.0, 0.0), (150.0, 500.0)]:
         ck = f"{case[0]:g}Hz_{case[1]:g}gmm"
         R["substeps"][ck] = [reduced_row(case, best_modes, s) for s in cfg.substeps]
@@ -398,10 +401,13 @@ def study(cfg: Config):
     rows50 = {row["substeps"]: row for row in R["substeps"]["50Hz_0gmm"]}
     finest = rows50[max(rows50)]["separation_s"] or D
     s_conv = [s for s in s_ok if (rows50[s]["separation_s"] or D) >= 0.9 * finest]
-    best_substeps = min(s_conv) if s_conv else max(rows50)
+    auto_substeps = min(s_conv) if s_conv else None  # None: no substep count passes and converges
+    best_substeps = cfg.choice[1] if cfg.choice else (auto_substeps or max(rows50))
     R["choice"] = {"modes": best_modes, "substeps": best_substeps, "ref_tol": ref_tol,
                    "modes_passing_50hz": m_ok, "substeps_passing_50hz": s_ok,
                    "substeps_converged_50hz": s_conv,
+                   "automatic": {"modes": auto_modes, "substeps": auto_substeps},
+                   "override": list(cfg.choice) if cfg.choice else None,
                    "rule": "modes: smallest passing the 50 Hz acceptance at 10 substeps; substeps: fewest passing at "
                            "that modes whose 50 Hz separation time is within 10 % of the finest substeps'"}
     M, S = best_modes, best_substeps
@@ -917,10 +923,15 @@ def main(argv=None):
                                                            "--quick: a temporary directory)")
     p.add_argument("--full-escalation-check", action="store_true",
                    help="also run the 3x-friction drop with the full model (slow, > 100 s)")
+    p.add_argument("--choice", type=int, nargs=2, metavar=("MODES", "SUBSTEPS"), default=None,
+                   help="use this reduced configuration for the substeps sweep, the four cases, the phase "
+                        "sweeps, the growth check and the cost instead of the automatic choice (which is "
+                        "still computed and stored in results.json under choice.automatic)")
     p.add_argument("--cache", type=Path, default=None, help="pickle of the runs, reused if present")
     a = p.parse_args(argv)
     cfg = Config(a.quick)
     cfg.full_escalation_check = a.full_escalation_check
+    cfg.choice = tuple(a.choice) if a.choice else None
     out = a.out or (Path(tempfile.mkdtemp(prefix="rotor_gym_convergence_quick_")) if a.quick else HERE)
     out.mkdir(parents=True, exist_ok=True)
     if a.cache and a.cache.exists():

@@ -147,19 +147,26 @@ fn unbalance_response_equals_frequency_domain_solution() {
     assert!((max_y - ref_y).abs() < 5e-3 * ref_y, "y amplitude {max_y:e} vs {ref_y:e}");
 }
 
+/// Reduced vs full on the 50 Hz drop, over the first 60 ms: the bounces there are far from the
+/// 10 kN threshold, so the reference's own impact count is converged (equal at 1e-9 and 1e-11 m);
+/// later bounces graze the threshold and flip with the tolerance of the full model itself
+/// (docs/convergence.md), which makes a count comparison there meaningless.
 #[test]
 fn reduced_model_matches_full_model_on_the_50_hz_drop() {
     let rotor = presets::load("paper").unwrap();
     let base = SimOptions { spin: 2.0 * PI * 50.0, unbalance: None, ..SimOptions::default() };
-    let duration = 0.1;
+    let duration = 0.06;
     let full = run_drop(&rotor, SimOptions { model: ModelKind::FULL, ..base.clone() }, duration).unwrap();
+    let tight = run_drop(&rotor, SimOptions { model: ModelKind::Full { tolerance: 1e-11 }, ..base.clone() }, duration).unwrap();
     let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, ..base }, duration).unwrap();
-    for (f, r) in full.tdb.iter().zip(&reduced.tdb) {
-        eprintln!("{}: full {:.1} N {} impacts, reduced {:.1} N {} impacts", f.name, f.peak_force_n, f.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
-        assert!((r.peak_force_n - f.peak_force_n).abs() <= 0.02 * f.peak_force_n, "{}: reduced {} N vs full {} N", f.name, r.peak_force_n, f.peak_force_n);
-        assert_eq!(r.impacts_over_10kn, f.impacts_over_10kn, "{}: impacts", f.name);
+    for ((f, t), r) in full.tdb.iter().zip(&tight.tdb).zip(&reduced.tdb) {
+        eprintln!("{}: full {:.1} N {} impacts (1e-11: {:.1} N, {}), reduced {:.1} N {} impacts", f.name, f.peak_force_n,
+            f.impacts_over_10kn, t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
+        assert_eq!(f.impacts_over_10kn, t.impacts_over_10kn, "{}: the reference count must be converged", f.name);
+        assert!((r.peak_force_n - t.peak_force_n).abs() <= 0.02 * t.peak_force_n, "{}: reduced {} N vs full {} N", f.name, r.peak_force_n, t.peak_force_n);
+        assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "{}: impacts", f.name);
     }
-    assert!(full.tdb.iter().any(|t| t.impacts_over_10kn > 0), "the drop must produce impacts above 10 kN");
+    assert!(tight.tdb.iter().map(|t| t.impacts_over_10kn).sum::<u32>() >= 10, "the drop must produce impacts above 10 kN");
 }
 
 #[test]
