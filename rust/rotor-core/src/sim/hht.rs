@@ -122,6 +122,8 @@ pub struct Hht {
     /// P for all local DoFs (error estimate).
     p: DMatrix<f64>,
     mass_inv: DMatrix<f64>,
+    /// M⁻¹ Pᵀ (n × n_local): acceleration per unit local force, for O(n·n_local) force jumps.
+    mass_inv_p: DMatrix<f64>,
     cache: HashMap<u64, StepMatrices>,
     work: Workspace,
 }
@@ -148,6 +150,7 @@ impl Hht {
             detail: "mass matrix is not positive definite".into(),
         })?;
         let work = Workspace::new(mass.nrows(), p.nrows(), pn.nrows());
+        let mass_inv_p = &mass_inv * p.transpose();
         Ok(Self {
             beta: (1.0 - params.alpha).powi(2) / 4.0,
             gamma: (1.0 - 2.0 * params.alpha) / 2.0,
@@ -158,6 +161,7 @@ impl Hht {
             pn,
             p,
             mass_inv,
+            mass_inv_p,
             cache: HashMap::new(),
             work,
         })
@@ -184,6 +188,14 @@ impl Hht {
         let memory = &self.damping * &v + &self.stiffness * &q - &f;
         let a = &self.mass_inv * (-&memory);
         HhtState { q, v, a, memory, nonlinear_forces: nl }
+    }
+
+    /// A jump Δf of the state-independent local forces at the current time (a new zero-order
+    /// hold): the memory term D v + K q − f loses Pᵀ Δf and the consistent acceleration gains
+    /// M⁻¹ Pᵀ Δf — the same state [`Hht::initial_state`] would rebuild, without its n × n products.
+    pub fn apply_local_force_jump(&self, state: &mut HhtState, delta_local: &DVector<f64>) {
+        state.memory.gemv_tr(-1.0, &self.p, delta_local, 1.0);
+        state.a.gemv(1.0, &self.mass_inv_p, delta_local, 1.0);
     }
 
     fn nonlinear_at(&self, q: &DVector<f64>, v: &DVector<f64>, forces: &dyn LocalForces) -> Vec<f64> {

@@ -257,14 +257,15 @@ impl Simulation {
         if currents.len() != self.currents.len() {
             return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.currents.len()), got: format!("{} values", currents.len()) });
         }
+        let before = self.external_local(self.time);
         for (j, a) in self.rotor.ambs.iter().enumerate() {
             for axis in 0..2 {
                 self.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
             }
         }
         // The HHT memory term holds f at the current time; keep it consistent with the new ZOH.
-        let (q, v) = (self.state.q.clone(), self.state.v.clone());
-        self.set_state(q, v);
+        let delta = self.external_local(self.time) - before;
+        self.hht.apply_local_force_jump(&mut self.state, &delta);
         Ok(())
     }
 
