@@ -8,6 +8,7 @@
 //! The DoF order and sign convention are documented once, in [`fe::dofs`].
 
 pub mod control;
+pub mod env;
 pub mod error;
 pub mod fe;
 pub mod forces;

@@ -50,6 +50,7 @@ impl Default for HhtParams {
     }
 }
 
+#[derive(Debug, Clone)]
 struct StepMatrices {
     s_inv: DMatrix<f64>,
     z: DMatrix<f64>,
@@ -76,6 +77,7 @@ pub struct StepReport {
 }
 
 /// Preallocated vectors of one step.
+#[derive(Debug, Clone)]
 struct Workspace {
     q_pred: DVector<f64>,
     v_pred: DVector<f64>,
@@ -110,6 +112,7 @@ impl Workspace {
     }
 }
 
+#[derive(Debug, Clone)]
 pub struct Hht {
     params: HhtParams,
     beta: f64,
@@ -165,6 +168,12 @@ impl Hht {
             cache: HashMap::new(),
             work,
         })
+    }
+
+    /// Replaces the damping (e.g. D = C + Ω G at a new spin speed).
+    pub fn set_damping(&mut self, damping: DMatrix<f64>) {
+        self.damping = damping;
+        self.cache.clear();
     }
 
     /// Replaces the stiffness (e.g. AMB negative stiffness switched off by a fault).

@@ -10,7 +10,7 @@ use crate::error::RotorError;
 use crate::fe::assemble;
 use crate::forces::amb::{amb_force, linear_negative_stiffness, saturate, AmbForceModel, FaultMode};
 use crate::forces::tdb::{tdb_force, TdbForce};
-use crate::model::{Amb, Rotor, Tdb};
+use crate::model::{Amb, Rotor, Tdb, Unbalance};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -28,6 +28,9 @@ pub struct TdbStats {
     /// Rising crossings of the impact threshold (10 kN by default); re-armed once the force
     /// falls below half the threshold, so one bounce counts once.
     pub impacts: u32,
+    /// Largest force magnitude since the last [`Simulation::reset_window`] (N): the peak
+    /// within one environment step.
+    pub window_peak: f64,
     armed: bool,
 }
 
@@ -35,6 +38,7 @@ impl TdbStats {
     fn update(&mut self, f: &TdbForce, threshold: f64) {
         let magnitude = f.fx.hypot(f.fy);
         self.peak_force = self.peak_force.max(magnitude);
+        self.window_peak = self.window_peak.max(magnitude);
         self.peak_fx = self.peak_fx.max(f.fx.abs());
         self.peak_fy = self.peak_fy.max(f.fy.abs());
         if self.armed && magnitude > threshold {
@@ -100,7 +104,8 @@ pub enum SimError {
     Invalid(String),
 }
 
-/// A rotor simulation at constant spin.
+/// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
+#[derive(Debug, Clone)]
 pub struct Simulation {
     rotor: Rotor,
     options: SimOptions,
@@ -267,6 +272,50 @@ impl Simulation {
         let delta = self.external_local(self.time) - before;
         self.hht.apply_local_force_jump(&mut self.state, &delta);
         Ok(())
+    }
+
+    /// Back to t = 0 at rest at the origin for a new episode: spin Ω (rad/s), unbalance
+    /// (magnitude kg m and phase rad at the rotor file's [unbalance] node), sensor-noise seed;
+    /// currents zero, no fault, statistics cleared. The model (reduction, factorisations of
+    /// speed-independent parts) is kept; D = C + Ω G is rebuilt.
+    pub fn restart(&mut self, spin: f64, unbalance: Option<(f64, f64)>, noise_seed: u64) -> Result<(), RotorError> {
+        if !spin.is_finite() {
+            return Err(RotorError::InvalidArgument { name: "spin", expected: "a finite spin speed".into(), got: spin.to_string() });
+        }
+        self.rotor.unbalance = match (unbalance, self.local.unbalance) {
+            (None, _) => None,
+            (Some((magnitude, _)), None) if magnitude == 0.0 => None,
+            (Some((magnitude, phase)), Some(_)) => {
+                if !(magnitude.is_finite() && magnitude >= 0.0 && phase.is_finite()) {
+                    return Err(RotorError::InvalidArgument { name: "unbalance", expected: "a finite magnitude >= 0 kg m and a finite phase".into(), got: format!("{magnitude}, {phase}") });
+                }
+                let node = self.options.unbalance.map(|u| u.node).expect("unbalance node exists when its local DoFs do");
+                Some(Unbalance { node, magnitude, phase })
+            }
+            (Some((magnitude, _)), None) => {
+                return Err(RotorError::InvalidArgument { name: "unbalance", expected: "an [unbalance] entry in the rotor file naming the node".into(), got: format!("{magnitude} kg m on a rotor without one") });
+            }
+        };
+        self.options.spin = spin;
+        self.structure.set_spin(spin);
+        self.hht.set_damping(self.structure.damping.clone());
+        self.time = 0.0;
+        self.currents.iter_mut().for_each(|c| *c = 0.0);
+        self.set_fault(FaultMode::None);
+        self.reset_stats();
+        self.rng = ChaCha8Rng::seed_from_u64(noise_seed);
+        self.level = 0;
+        self.diverged = None;
+        let n = self.structure.n();
+        self.set_state(DVector::zeros(n), DVector::zeros(n));
+        Ok(())
+    }
+
+    /// Starts a new window for [`TdbStats::window_peak`].
+    pub fn reset_window(&mut self) {
+        for s in &mut self.stats {
+            s.window_peak = 0.0;
+        }
     }
 
     /// Switches the AMB fault mode (takes effect immediately).

@@ -83,8 +83,12 @@ pub struct Structure {
     pub mass: DMatrix<f64>,
     /// Shaft + supports, without AMB negative stiffness (added per fault mode by the stepper).
     pub stiffness: DMatrix<f64>,
-    /// C + Ω G at the (constant) spin speed.
+    /// C + Ω G at the spin speed Ω (see [`Structure::set_spin`]).
     pub damping: DMatrix<f64>,
+    /// Speed-independent damping C (supports, Rayleigh).
+    pub base_damping: DMatrix<f64>,
+    /// Gyroscopic matrix G (skew-symmetric), so that D = C + Ω G.
+    pub gyroscopic: DMatrix<f64>,
     /// Gravity in generalised coordinates.
     pub gravity: DVector<f64>,
     /// u_local = P q.
@@ -105,6 +109,8 @@ impl Structure {
             mass: mats.mass.clone(),
             stiffness: mats.stiffness.clone(),
             damping: &mats.damping + &mats.gyroscopic * spin,
+            base_damping: mats.damping.clone(),
+            gyroscopic: mats.gyroscopic.clone(),
             gravity: gravity(&mats.mass, g),
             local: p,
             to_physical: None,
@@ -118,7 +124,8 @@ impl Structure {
             let p = &tt * a * &t;
             (&p + p.transpose()) * 0.5
         };
-        let d_full = &mats.damping + &mats.gyroscopic * spin;
+        let base_damping = &tt * &mats.damping * &t;
+        let gyroscopic = &tt * &mats.gyroscopic * &t;
         let mut p = DMatrix::zeros(local.len(), t.ncols());
         for (row, &d) in local.dofs.iter().enumerate() {
             p.row_mut(row).copy_from(&t.row(d));
@@ -126,11 +133,18 @@ impl Structure {
         Self {
             mass: project(&mats.mass),
             stiffness: project(&mats.stiffness),
-            damping: &tt * d_full * &t,
+            damping: &base_damping + &gyroscopic * spin,
+            base_damping,
+            gyroscopic,
             gravity: &tt * gravity(&mats.mass, g),
             local: p,
             to_physical: Some(t),
         }
+    }
+
+    /// D = C + Ω G at a new spin speed Ω (rad/s).
+    pub fn set_spin(&mut self, spin: f64) {
+        self.damping = &self.base_damping + &self.gyroscopic * spin;
     }
 
     pub fn n(&self) -> usize {

@@ -1,0 +1,173 @@
+//! A batch of environments stepped in parallel (rayon): the native vector env, the SB3
+//! adapter and the single env (a batch of one without autoreset) all run through here.
+//!
+//! Environment i of a batch reset with `seed` s gets seed s + i, so env i's trajectory depends
+//! only on its own seed and actions: results are identical for any batch size and thread count.
+
+use super::config::EnvConfig;
+use super::episode::{Episode, ResetOptions};
+use crate::control::LinearController;
+use crate::error::RotorError;
+use crate::sim::Simulation;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// What happens after an episode ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Autoreset {
+    /// Nothing: stepping on continues the ended episode (a single Gymnasium env).
+    Disabled,
+    /// Gymnasium's NEXT_STEP: the step after a done resets that env (action ignored) and
+    /// returns the reset observation with reward 0, terminated = truncated = false.
+    NextStep,
+    /// Stable-baselines3: the done step already returns the next episode's first observation;
+    /// the terminal one is kept in [`Batch::final_obs`].
+    SameStep,
+}
+
+#[derive(Debug, Clone)]
+struct Slot {
+    env: Episode,
+    pending_reset: bool,
+    truncated: bool,
+    /// This step was an autoreset (NEXT_STEP).
+    was_reset: bool,
+    /// SAME_STEP: the episode ended in this step; `final_obs` holds its last observation.
+    has_final: bool,
+    final_obs: Vec<f32>,
+}
+
+impl Slot {
+    fn step(&mut self, action: &[f64], mode: Autoreset, max_steps: Option<u64>) {
+        self.was_reset = false;
+        self.has_final = false;
+        self.truncated = false;
+        if self.pending_reset {
+            self.pending_reset = false;
+            self.was_reset = true;
+            self.reset_quietly(None);
+            return;
+        }
+        self.env.step(action);
+        let terminated = self.env.record().terminated;
+        self.truncated = !terminated && max_steps.is_some_and(|m| self.env.elapsed() >= m);
+        if terminated || self.truncated {
+            match mode {
+                Autoreset::Disabled => {}
+                Autoreset::NextStep => self.pending_reset = true,
+                Autoreset::SameStep => {
+                    self.final_obs.copy_from_slice(self.env.obs());
+                    self.has_final = true;
+                    self.reset_quietly(None);
+                }
+            }
+        }
+    }
+
+    /// An autoreset cannot report an error to the caller (the same reset succeeded before);
+    /// should it fail, the env is flagged diverged and its next step ends it.
+    fn reset_quietly(&mut self, seed: Option<u64>) {
+        if self.env.reset(seed, &ResetOptions::default()).is_err() {
+            self.env.mark_diverged();
+        }
+    }
+}
+
+/// N environments sharing one configuration.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    slots: Vec<Slot>,
+    autoreset: Autoreset,
+    max_episode_steps: Option<u64>,
+    n_actions: usize,
+}
+
+impl Batch {
+    /// `template`: the simulation every env starts from (cloned); `baseline`: the LQR.
+    pub fn new(
+        config: EnvConfig,
+        template: &Simulation,
+        baseline: &LinearController,
+        num_envs: usize,
+        autoreset: Autoreset,
+        max_episode_steps: Option<u64>,
+    ) -> Result<Self, RotorError> {
+        if num_envs == 0 {
+            return Err(RotorError::InvalidArgument { name: "num_envs", expected: "at least 1".into(), got: "0".into() });
+        }
+        if max_episode_steps == Some(0) {
+            return Err(RotorError::InvalidArgument { name: "max_episode_steps", expected: "at least 1 (or None)".into(), got: "0".into() });
+        }
+        let config = Arc::new(config);
+        let first = Episode::new(config, template.clone(), baseline.clone())?;
+        let dim = first.obs().len();
+        let n_actions = first.max_current().len();
+        let slot = Slot { env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim] };
+        Ok(Self { slots: vec![slot; num_envs], autoreset, max_episode_steps, n_actions })
+    }
+
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    pub fn n_actions(&self) -> usize {
+        self.n_actions
+    }
+
+    pub fn obs_dim(&self) -> usize {
+        self.slots[0].env.obs().len()
+    }
+
+    pub fn env(&self, i: usize) -> &Episode {
+        &self.slots[i].env
+    }
+
+    /// Resets the envs where `mask` is true (all if None); env i gets `seed + i` if a seed is given.
+    pub fn reset(&mut self, seed: Option<u64>, mask: Option<&[bool]>, options: &ResetOptions) -> Result<(), RotorError> {
+        if let Some(m) = mask {
+            if m.len() != self.slots.len() {
+                return Err(RotorError::InvalidArgument { name: "reset_mask", expected: format!("{} booleans", self.slots.len()), got: format!("{}", m.len()) });
+            }
+        }
+        options.apply(&self.slots[0].env.config().scenario)?;
+        self.slots.par_iter_mut().enumerate().try_for_each(|(i, slot)| {
+            if mask.is_none_or(|m| m[i]) {
+                slot.pending_reset = false;
+                slot.was_reset = false;
+                slot.has_final = false;
+                slot.truncated = false;
+                slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)), options)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// One step of every env; `actions` is row-major (num_envs × n_actions).
+    pub fn step(&mut self, actions: &[f64]) -> Result<(), RotorError> {
+        let m = self.n_actions;
+        if actions.len() != self.slots.len() * m {
+            return Err(RotorError::InvalidArgument { name: "actions", expected: format!("{} values ({} envs x {m})", self.slots.len() * m, self.slots.len()), got: format!("{}", actions.len()) });
+        }
+        let (mode, max_steps) = (self.autoreset, self.max_episode_steps);
+        self.slots.par_iter_mut().zip(actions.par_chunks(m)).for_each(|(slot, a)| slot.step(a, mode, max_steps));
+        Ok(())
+    }
+
+    pub fn truncated(&self, i: usize) -> bool {
+        self.slots[i].truncated
+    }
+
+    pub fn was_reset(&self, i: usize) -> bool {
+        self.slots[i].was_reset
+    }
+
+    /// SAME_STEP: the last observation of the episode that ended in this step, if one did.
+    pub fn final_obs(&self, i: usize) -> Option<&[f32]> {
+        let s = &self.slots[i];
+        s.has_final.then_some(s.final_obs.as_slice())
+    }
+}

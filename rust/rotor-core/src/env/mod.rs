@@ -1,0 +1,14 @@
+//! Reinforcement-learning episodes over the simulation: configuration ([`config`]),
+//! observation layout ([`observation`]), reward ([`reward`]), one episode ([`episode`]) and a
+//! parallel batch with autoreset ([`batch`]). The Python Gymnasium envs are thin views of a
+//! [`Batch`].
+
+pub mod batch;
+pub mod config;
+pub mod episode;
+pub mod observation;
+pub mod reward;
+
+pub use batch::{Autoreset, Batch};
+pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, Task};
+pub use episode::{Episode, EpisodeParams, ResetOptions, StepRecord};
