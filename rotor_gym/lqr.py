@@ -215,18 +215,37 @@ class LqrPolicy:
     """The LQR baseline as a policy with the stable-baselines3 interface
     ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``.
 
-    ``obs``: sensor signals ``[S0 x, S0 y, ...]`` in m, shape (p,) or (n_envs, p).
-    ``action``: currents / ``max_current`` in [-1, 1] (clipped), shape (m,) or (n_envs, m) —
-    the same controller that :meth:`LqrDesign.install` runs inside the simulation; the state
+    Two observation forms:
+
+    * raw (``sensor_scale=None``): ``obs`` are the sensor signals ``[S0 x, S0 y, ...]`` in m,
+      shape (p,) or (n_envs, p);
+    * environment observations (:meth:`for_env`): the first p entries are the sensor signals
+      divided by ``sensor_scale`` (the TDB clearance) and entry 3p + 1 is the AMB power flag;
+      while the power is off the controller is held in its initial state (it restarts when
+      power returns, as the environments' built-in baseline does).
+
+    ``action``: currents / ``max_current`` in [-1, 1] (clipped), shape (m,) or (n_envs, m) — the
+    same controller that :meth:`LqrDesign.install` runs inside the simulation; the state
     returned is the controller state [x_hat; z] per environment (pass it back next call), reset
-    where ``episode_start`` is true. The Gymnasium environments wrap their observations into this
-    form; the applied current is taken as the clipped command (what the amplifier delivers).
+    where ``episode_start`` is true. The applied current is taken as the clipped command (what
+    the amplifier delivers). With ``action_mode="direct"`` envs this is the baseline the
+    learned policies are compared with, through the same observations and actions.
     """
 
-    def __init__(self, design: LqrDesign, max_current: np.ndarray | float):
+    def __init__(self, design: LqrDesign, max_current: np.ndarray | float, sensor_scale: float | None = None):
         self.design = design
         self._m = design.controller_matrices()
         self.max_current = np.broadcast_to(np.asarray(max_current, dtype=float), self._m["u0"].shape).copy()
+        self.sensor_scale = sensor_scale
+
+    @classmethod
+    def for_env(cls, env: Any) -> "LqrPolicy":
+        """The baseline of a rotor_gym env (single, vector or SB3 adapter): its design, current
+        limits and observation scale. The env must use ``action_mode="direct"``."""
+        base = getattr(env, "unwrapped", env)
+        if base.args.action_mode != "direct":
+            raise ValueError(f"env: expected action_mode='direct' for the LQR policy (residual mode already adds it), got {base.args.action_mode!r}")
+        return cls(base.baseline_design, base.max_current, sensor_scale=base.clearance)
 
     @property
     def n_states(self) -> int:
@@ -237,18 +256,24 @@ class LqrPolicy:
 
     def predict(self, obs: Any, state: np.ndarray | None = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        y = np.asarray(obs, dtype=float)
-        single = y.ndim == 1
-        y = np.atleast_2d(y)
+        o = np.asarray(obs, dtype=float)
+        single = o.ndim == 1
+        o = np.atleast_2d(o)
         p = self._m["b_y"].shape[1]
-        if y.shape[1] != p or not np.isfinite(y).all():
-            raise ValueError(f"obs: expected finite sensor signals of shape ({p},) or (n_envs, {p}), got {np.shape(obs)}")
+        need = p if self.sensor_scale is None else 3 * p + 2
+        if o.ndim != 2 or o.shape[1] < need or (self.sensor_scale is None and o.shape[1] != p) or not np.isfinite(o).all():
+            raise ValueError(f"obs: expected finite observations with {need} entries, shape ({need},) or (n_envs, {need}), got {np.shape(obs)}")
+        y = o[:, :p] if self.sensor_scale is None else o[:, :p] * self.sensor_scale
         x = self.initial_state(y.shape[0]) if state is None else np.array(state, dtype=float, copy=True).reshape(y.shape[0], -1)
         if episode_start is not None:
             x[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        off = np.zeros(y.shape[0], bool) if self.sensor_scale is None else o[:, 3 * p + 1] < 0.5
+        x[off] = 0.0
         m = self._m
         u = x @ m["c"].T + y @ m["d"].T + m["u0"]
         applied = np.clip(u, -self.max_current, self.max_current)
         x_next = x @ m["a"].T + y @ m["b_y"].T + (applied - m["u0"]) @ m["b_u"].T
+        x_next[off] = 0.0
+        applied[off] = 0.0
         action = applied / self.max_current
         return (action[0] if single else action), x_next

@@ -3,6 +3,7 @@
 
 mod convert;
 mod dropdown;
+mod env;
 mod errors;
 mod rotor;
 mod simulation;
@@ -14,6 +15,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     m.add_class::<rotor::PyRotor>()?;
     m.add_class::<simulation::PySimulation>()?;
+    m.add_class::<env::PyEnvBatch>()?;
     m.add_function(wrap_pyfunction!(simulation::drop, m)?)?;
     m.add_function(wrap_pyfunction!(dropdown::dropdown_batch, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

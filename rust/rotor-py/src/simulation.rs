@@ -90,7 +90,7 @@ pub(crate) fn options(
     })
 }
 
-fn fault_from(name: &str) -> PyResult<FaultMode> {
+pub(crate) fn fault_from(name: &str) -> PyResult<FaultMode> {
     match name {
         "none" => Ok(FaultMode::None),
         "power_loss" => Ok(FaultMode::PowerLoss),
@@ -99,7 +99,7 @@ fn fault_from(name: &str) -> PyResult<FaultMode> {
     }
 }
 
-fn fault_name(f: FaultMode) -> &'static str {
+pub(crate) fn fault_name(f: FaultMode) -> &'static str {
     match f {
         FaultMode::None => "none",
         FaultMode::PowerLoss => "power_loss",

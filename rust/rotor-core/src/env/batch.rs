@@ -1,8 +1,8 @@
 //! A batch of environments stepped in parallel (rayon): the native vector env, the SB3
 //! adapter and the single env (a batch of one without autoreset) all run through here.
 //!
-//! Environment i of a batch reset with `seed` s gets seed s + i, so env i's trajectory depends
-//! only on its own seed and actions: results are identical for any batch size and thread count.
+//! Each env has its own random stream and state, so env i's trajectory depends only on its own
+//! seed and actions: results are identical for any batch size and thread count.
 
 use super::config::EnvConfig;
 use super::episode::{Episode, ResetOptions};
@@ -126,11 +126,18 @@ impl Batch {
         &self.slots[i].env
     }
 
-    /// Resets the envs where `mask` is true (all if None); env i gets `seed + i` if a seed is given.
-    pub fn reset(&mut self, seed: Option<u64>, mask: Option<&[bool]>, options: &ResetOptions) -> Result<(), RotorError> {
+    /// Resets the envs where `mask` is true (all if None); env i is reseeded with `seeds[i]` if
+    /// seeds are given (the Python envs pass s + i for a seed s), else continues its stream.
+    pub fn reset(&mut self, seeds: Option<&[u64]>, mask: Option<&[bool]>, options: &ResetOptions) -> Result<(), RotorError> {
+        let n = self.slots.len();
         if let Some(m) = mask {
-            if m.len() != self.slots.len() {
-                return Err(RotorError::InvalidArgument { name: "reset_mask", expected: format!("{} booleans", self.slots.len()), got: format!("{}", m.len()) });
+            if m.len() != n {
+                return Err(RotorError::InvalidArgument { name: "reset_mask", expected: format!("{n} booleans"), got: format!("{}", m.len()) });
+            }
+        }
+        if let Some(s) = seeds {
+            if s.len() != n {
+                return Err(RotorError::InvalidArgument { name: "seed", expected: format!("{n} seeds (one per env)"), got: format!("{}", s.len()) });
             }
         }
         options.apply(&self.slots[0].env.config().scenario)?;
@@ -140,7 +147,7 @@ impl Batch {
                 slot.was_reset = false;
                 slot.has_final = false;
                 slot.truncated = false;
-                slot.env.reset(seed.map(|s| s.wrapping_add(i as u64)), options)?;
+                slot.env.reset(seeds.map(|s| s[i]), options)?;
             }
             Ok(())
         })

@@ -1,0 +1,90 @@
+"""Docstring sections shared by the environment classes (one text, used by both)."""
+
+OBSERVATION = """
+    ## Observation Space
+
+    ``Box(-10, 10, (21,), float32)`` for the paper rotor (3 AMBs, p = 6 axes); every entry is
+    normalised and clipped to +-10. c = smallest TDB clearance (0.2 mm for ``paper``).
+
+    | Index   | Observation                                        | Unit  | Normalised by            |
+    |---------|----------------------------------------------------|-------|--------------------------|
+    | 0-5     | sensor signals S0x, S0y, S1x, S1y, S2x, S2y        | m     | c                        |
+    | 6-11    | sensor rates (y_k - y_k-1) / T                     | m/s   | c * 2 pi * 100 rad/s     |
+    | 12-17   | applied AMB currents in the last step (x, y per AMB) | A   | i_max (10 A)             |
+    | 18      | spin speed                                         | rad/s | 2 pi * 150 rad/s         |
+    | 19      | AMB power on                                       | -     | 0 or 1                   |
+    | 20      | time since power returned                          | s     | 0.5 s, capped at 1; 0 while off |
+    | 21-...  | (``privileged_obs=True``) reduced-model state q, then q' | m, m/s | c, c * 2 pi * 100 rad/s |
+
+    Sensor signals include Gaussian noise (``sensor_noise_m``, default 0.1 um). Observations are
+    never non-finite: a diverging integration ends the episode and repeats the last finite one.
+"""
+
+ACTION = """
+    ## Action Space
+
+    ``Box(-1, 1, (6,), float32)``: one value per AMB axis (AMB-CD1 x, y, AMB-CD2 x, y, AMB-ES x, y).
+    Values outside [-1, 1] are clipped. The currents are held over the control period T (zero-order
+    hold; default T = 1 ms, ``control_period_s``) and saturate at +-i_max.
+
+    | ``action_mode`` | current of axis j (A)                                            |
+    |-----------------|------------------------------------------------------------------|
+    | ``"direct"``    | a_j * i_max                                                      |
+    | ``"residual"``  | i_LQR,j + a_j * ``residual_scale`` * i_max (default scale 0.2)   |
+
+    i_LQR is the baseline LQR with integral action and Kalman filter (``rotor_gym.lqr``), designed
+    for the same period T at the middle of the speed range; it restarts when the power returns.
+    A zero action in residual mode therefore reproduces the baseline.
+"""
+
+REWARDS = """
+    ## Rewards
+
+    Per step (r_j radial sensor displacement of AMB j, F_k peak force of TDB k during the step,
+    F_ref = 10 kN, i applied currents)::
+
+        r_displacement = -w_d * mean_j min((r_j / c)^2, 4)
+        r_force        = -w_f * sum_k F_k / F_ref
+        r_current      = -w_u * mean_i (i_i / i_max)^2
+        r_levitated    = +w_l * [levitated]
+        reward = r_displacement + r_force + r_current + r_levitated (- penalty on a catastrophic end)
+
+    Defaults w_d = 1, w_f = 1, w_u = 0.1, w_l = 1, penalty 100 (``reward_weights``). *Levitated*:
+    power on, no TDB contact during the step, every sensor's radial displacement below
+    ``levitated_tolerance`` * c (default 0.25 c = 50 um).
+
+    ``info`` holds each term (``reward_displacement``, ``reward_force``, ``reward_current``,
+    ``reward_levitated``, ``reward_termination``), ``tdb_force_n`` (peak per TDB in the step),
+    ``tdb_x_m``/``tdb_y_m`` (rotor centre at each TDB), ``impacts`` (rising crossings of 10 kN per
+    TDB since the first observation), ``impacts_after_power``, ``currents_a``, ``levitated``,
+    ``levitated_time_s`` (uninterrupted), ``power_on``, ``time_since_power_s``, ``diverged``,
+    ``is_success``, the episode's ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``.
+"""
+
+EPISODE_END = """
+    ## Episode End
+
+    1. Termination (catastrophic): the integration diverged (``info["diverged"]``), or a TDB force
+       exceeded ``force_limit_n`` (default 100 kN). The penalty is subtracted once.
+    2. Truncation: ``max_episode_steps`` steps (registered default: {steps} steps = {seconds} s at T = 1 ms).
+
+    There is no termination on success: ``info["is_success"]`` is true while the rotor has been
+    levitated without interruption for ``success_hold_time_s`` (default 50 ms), so at the end
+    of an episode it says whether the rotor was re-levitated and held.
+"""
+
+COMMON_ARGS = """
+    | ``rotor``               | ``"paper"``    | preset name, rotor file path or ``rotor_gym.Rotor``  |
+    | ``action_mode``         | ``"direct"``   | ``"direct"`` or ``"residual"`` (see Action Space)     |
+    | ``control_period_s``    | 1e-3           | agent/controller period T (s); the model integrates in 10 us steps |
+    | ``residual_scale``      | 0.2            | residual authority (fraction of i_max)                |
+    | ``sensor_noise_m``      | 1e-7           | sensor noise standard deviation (m)                   |
+    | ``levitated_tolerance`` | 0.25           | levitated radius (fraction of c)                      |
+    | ``success_hold_time_s`` | 0.05           | levitated time for success (s)                        |
+    | ``force_limit_n``       | 1e5            | catastrophic TDB force (N)                            |
+    | ``privileged_obs``      | False          | append the model state (for asymmetric critics)       |
+    | ``reward_weights``      | defaults above | dict with any of displacement, force, current, levitated, termination_penalty |
+    | ``lqr_weights``         | ``LqrWeights()`` | weights of the baseline design                      |
+    | ``modes``               | 32             | fixed-interface modes of the reduced model            |
+    | ``render_mode``         | None           | ``"rgb_array"``: TDB orbits with force indicators     |
+"""

@@ -1,0 +1,113 @@
+"""The single Gymnasium environment: a view of a one-env Rust batch without autoreset.
+
+All episode logic (reset sampling, fault schedule, observation, reward, termination) lives in
+Rust (``rust/rotor-core/src/env``); this class converts arguments, checks actions, and shapes
+the results as Gymnasium expects (float32 observation, Python ``float``/``bool``)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, replace
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from rotor_gym.envs.config import EnvArgs, check_actions, env_seeds, make_batch, reset_options
+from rotor_gym.envs.render import OrbitRenderer
+
+OBS_LIMIT = 10.0
+
+
+def observation_space(dim: int) -> spaces.Box:
+    return spaces.Box(-OBS_LIMIT, OBS_LIMIT, shape=(dim,), dtype=np.float32)
+
+
+def action_space(n: int) -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+
+
+def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
+    """Env i's entries of a batch info dict: scalars as Python numbers, per-TDB rows as arrays."""
+    row: dict[str, Any] = {}
+    for key, value in info.items():
+        v = value[i]
+        if np.ndim(v) == 0:
+            row[key] = v.item()
+        else:
+            row[key] = np.array(v, copy=True)
+    return row
+
+
+class RotorEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Base class of :class:`RotorDropEnv` and :class:`RotorLevitateEnv` (see their docstrings)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    _task: str = ""
+    _defaults: dict[str, Any] = {}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        unknown = set(kwargs) - set(EnvArgs.__dataclass_fields__) - {"task"}
+        if unknown or "task" in kwargs:
+            allowed = sorted(set(EnvArgs.__dataclass_fields__) - {"task"})
+            raise TypeError(f"{type(self).__name__}: unknown arguments {sorted(unknown | ({'task'} & set(kwargs)))}; expected some of {allowed}")
+        self._kwargs = dict(kwargs)
+        self.args = replace(EnvArgs(task=self._task), **{**self._defaults, **kwargs})
+        self._batch, self.rotor, self.baseline_design = make_batch(self.args, 1, "disabled", None)
+        self.observation_space = observation_space(self._batch.obs_dim)
+        self.action_space = action_space(self._batch.n_actions)
+        self.render_mode = render_mode
+        self.clearance = self._batch.clearance
+        self.max_current = np.array(self._batch.max_current)
+        self.control_period = self.args.control_period_s
+        self._renderer = OrbitRenderer(len(self.rotor.tdbs), self.clearance) if render_mode == "rgb_array" else None
+        self._seeded = False
+
+    # --- Gymnasium API -------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        core_options = reset_options(options)
+        if seed is not None:
+            seeds = env_seeds(seed, 1, None)
+        elif not self._seeded:
+            seeds = env_seeds(None, 1, self.np_random)
+        else:
+            seeds = None
+        obs, info = self._batch.reset(seeds=seeds, options=core_options)
+        self._seeded = True
+        row = info_row(info, 0)
+        if self._renderer is not None:
+            self._renderer.clear()
+            self._renderer.record(row["tdb_x_m"], row["tdb_y_m"], row["tdb_force_n"], row["power_on"])
+        return obs[0], row
+
+    def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        a = check_actions(action, 1, self._batch.n_actions, vector=False)
+        obs, reward, terminated, truncated, info = self._batch.step(a)
+        row = info_row(info, 0)
+        row.pop("has_final", None)
+        if self._renderer is not None:
+            self._renderer.record(row["tdb_x_m"], row["tdb_y_m"], row["tdb_force_n"], row["power_on"])
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), row
+
+    def render(self) -> np.ndarray | None:
+        if self._renderer is None:
+            return None
+        return self._renderer.frame()
+
+    # --- pickling: the configuration travels, the episode restarts -----------------------
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"render_mode": self.render_mode, "kwargs": self._kwargs}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(render_mode=state["render_mode"], **state["kwargs"])
+
+    def config(self) -> dict[str, Any]:
+        """The full argument set (user units), e.g. for run records."""
+        d = asdict(self.args)
+        d["rotor"] = self.rotor.name
+        return d

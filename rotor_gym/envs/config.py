@@ -1,0 +1,248 @@
+"""Constructor arguments of the environments -> the Rust configuration (SI units), the LQR
+baseline for the control period, and the conversion of ``reset(options=...)``.
+
+Users give speeds in Hz, unbalance in g mm, phases in degrees and times in s; the core works in
+rad/s, kg m, rad and s, converted here once.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, fields
+from typing import Any, Literal, Mapping
+
+import numpy as np
+
+from rotor_gym.lqr import LqrDesign, LqrWeights, design_lqr
+from rotor_gym.rotor import Rotor
+
+Task = Literal["levitate", "drop"]
+ActionMode = Literal["direct", "residual"]
+FaultMode = Literal["power_loss", "controller_trip"]
+
+#: Integration step of the reduced model (s): the convergence study's 10 substeps of 100 us.
+INTEGRATION_STEP = 1e-5
+
+#: The ranges a reset samples, with their user-facing units and the factor to SI.
+RANGE_KEYS: dict[str, tuple[str, float]] = {
+    "speed_range_hz": ("speed_range", 2.0 * math.pi),
+    "unbalance_range_gmm": ("unbalance_range", 1e-6),
+    "phase_range_deg": ("phase_range", math.pi / 180.0),
+    "power_loss_range_s": ("power_loss_range", 1.0),
+}
+#: Fixed-value aliases accepted by ``reset(options=...)``.
+FIXED_KEYS = {"speed_hz": "speed_range_hz", "unbalance_gmm": "unbalance_range_gmm", "phase_deg": "phase_range_deg",
+              "power_loss_s": "power_loss_range_s"}
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see the env docstrings); all >= 0."""
+
+    displacement: float = 1.0
+    force: float = 1.0
+    current: float = 0.1
+    levitated: float = 1.0
+    termination_penalty: float = 100.0
+
+
+@dataclass(frozen=True)
+class EnvArgs:
+    """Every constructor argument of ``RotorDrop-v0`` / ``RotorLevitate-v0`` (user units)."""
+
+    task: Task
+    rotor: Any = "paper"
+    action_mode: ActionMode = "direct"
+    speed_range_hz: Any = (50.0, 150.0)
+    unbalance_range_gmm: Any = (0.0, 1000.0)
+    phase_range_deg: Any = (0.0, 360.0)
+    power_loss_range_s: Any = (0.02, 0.2)
+    fault_mode: FaultMode = "power_loss"
+    power_loss_in_reset: bool = True
+    settle_time_s: float = 0.01
+    control_period_s: float = 1e-3
+    residual_scale: float = 0.2
+    sensor_noise_m: float = 1e-7
+    levitated_tolerance: float = 0.25
+    success_hold_time_s: float = 0.05
+    force_limit_n: float = 100e3
+    privileged_obs: bool = False
+    reward_weights: RewardWeights | Mapping[str, float] | None = None
+    lqr_weights: LqrWeights | None = None
+    modes: int = 32
+
+
+def as_range(name: str, value: Any) -> list[float]:
+    """A scalar (fixed value) or a pair (lo, hi) -> [lo, hi]; errors name the argument."""
+    try:
+        v = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number or a pair (lo, hi), got {value!r}") from None
+    if v.size == 1:
+        v = np.array([v[0], v[0]])
+    if v.size != 2 or not np.isfinite(v).all() or v[0] > v[1]:
+        raise ValueError(f"{name}: expected a number or a pair (lo, hi) of finite numbers with lo <= hi, got {value!r}")
+    return [float(v[0]), float(v[1])]
+
+
+def reward_weights(value: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
+    if value is None:
+        return RewardWeights()
+    if isinstance(value, RewardWeights):
+        return value
+    if not isinstance(value, Mapping):
+        raise ValueError(f"reward_weights: expected a RewardWeights or a dict, got {type(value).__name__}")
+    known = {f.name for f in fields(RewardWeights)}
+    unknown = set(value) - known
+    if unknown:
+        raise ValueError(f"reward_weights: unknown keys {sorted(unknown)}; expected some of {sorted(known)}")
+    return RewardWeights(**{k: float(v) for k, v in value.items()})
+
+
+def load_rotor(rotor: Any) -> Rotor:
+    if isinstance(rotor, Rotor):
+        return rotor
+    if isinstance(rotor, (str, os.PathLike)):
+        return Rotor.load(rotor)
+    raise ValueError(f"rotor: expected a preset name, a rotor file path or a rotor_gym.Rotor, got {type(rotor).__name__}")
+
+
+def substeps_for(control_period: float) -> int:
+    if not (isinstance(control_period, (int, float)) and math.isfinite(control_period) and control_period > 0):
+        raise ValueError(f"control_period_s: expected a positive period in s, got {control_period!r}")
+    return max(1, round(control_period / INTEGRATION_STEP))
+
+
+def core_config(args: EnvArgs) -> dict[str, Any]:
+    """The dict ``_core.EnvBatch`` takes (SI units); the core validates the values."""
+    if args.action_mode not in ("direct", "residual"):
+        raise ValueError(f"action_mode: expected 'direct' or 'residual', got {args.action_mode!r}")
+    if args.fault_mode not in ("power_loss", "controller_trip"):
+        raise ValueError(f"fault_mode: expected 'power_loss' or 'controller_trip', got {args.fault_mode!r}")
+    cfg: dict[str, Any] = {"task": args.task, "action_mode": args.action_mode, "fault_mode": args.fault_mode}
+    for key, (core_key, factor) in RANGE_KEYS.items():
+        lo, hi = as_range(key, getattr(args, key))
+        cfg[core_key] = [lo * factor, hi * factor]
+    cfg.update({
+        "control_period": float(args.control_period_s),
+        "substeps": substeps_for(args.control_period_s),
+        "modes": int(args.modes),
+        "settle_time": float(args.settle_time_s),
+        "power_loss_in_reset": bool(args.power_loss_in_reset),
+        "residual_scale": float(args.residual_scale),
+        "sensor_noise": float(args.sensor_noise_m),
+        "levitated_tolerance": float(args.levitated_tolerance),
+        "success_hold_time": float(args.success_hold_time_s),
+        "force_limit": float(args.force_limit_n),
+        "privileged": bool(args.privileged_obs),
+        "reward_weights": reward_weights(args.reward_weights).__dict__,
+    })
+    return cfg
+
+
+def reset_options(options: Mapping[str, Any] | None, allowed_extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
+    """``reset(options=...)`` -> core overrides (SI). Keys: the range arguments
+    (``speed_range_hz`` ...; a scalar fixes the value), their fixed-value aliases
+    (``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``) and ``fault_mode``."""
+    if not options:
+        return None
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options: expected a dict, got {type(options).__name__}")
+    allowed = set(RANGE_KEYS) | set(FIXED_KEYS) | {"fault_mode"} | set(allowed_extra)
+    unknown = set(options) - allowed
+    if unknown:
+        raise ValueError(f"options: unknown keys {sorted(unknown)}; expected some of {sorted(allowed)}")
+    out: dict[str, Any] = {}
+    for key, value in options.items():
+        if key in allowed_extra:
+            continue
+        if key == "fault_mode":
+            if value not in ("power_loss", "controller_trip"):
+                raise ValueError(f"options['fault_mode']: expected 'power_loss' or 'controller_trip', got {value!r}")
+            out["fault_mode"] = value
+            continue
+        range_key = FIXED_KEYS.get(key, key)
+        core_key, factor = RANGE_KEYS[range_key]
+        lo, hi = as_range(f"options[{key!r}]", value)
+        out[core_key] = [lo * factor, hi * factor]
+    return out
+
+
+_DESIGNS: dict[tuple[Any, ...], tuple[Rotor, LqrDesign]] = {}
+
+
+def baseline_design(rotor: Rotor, args: EnvArgs) -> LqrDesign:
+    """The LQR baseline for the env's control period, designed at the middle of the speed
+    range (cached per process). One design covers the range: at T = 1 ms the closed loop of a
+    0 Hz or a 100 Hz design is stable on the simulation model at 0, 50, 100 and 150 Hz
+    (largest pole magnitude 0.9934; docs/environments.md)."""
+    lo, hi = as_range("speed_range_hz", args.speed_range_hz)
+    speed = 0.5 * (lo + hi)
+    key = (id(rotor), speed, float(args.control_period_s), args.lqr_weights)
+    if key not in _DESIGNS:
+        _DESIGNS[key] = (rotor, design_lqr(rotor, speed_hz=speed, sample_time=float(args.control_period_s),
+                                           weights=args.lqr_weights))
+    return _DESIGNS[key][1]
+
+
+_ROTORS: dict[str, Rotor] = {}
+
+
+def resolve_rotor(rotor: Any) -> Rotor:
+    """Rotor objects for preset names and paths are shared within a process (so the baseline
+    design cache hits)."""
+    if isinstance(rotor, (str, os.PathLike)):
+        key = os.fspath(rotor)
+        if key not in _ROTORS:
+            _ROTORS[key] = load_rotor(rotor)
+        return _ROTORS[key]
+    return load_rotor(rotor)
+
+
+def make_batch(args: EnvArgs, num_envs: int, autoreset: str, max_episode_steps: int | None):
+    """The Rust batch for these arguments, with its rotor and baseline design."""
+    from rotor_gym import _core
+
+    rotor = resolve_rotor(args.rotor)
+    cfg = core_config(args)
+    design = baseline_design(rotor, args)
+    batch = _core.EnvBatch(rotor._core, cfg, design.controller_matrices(), int(num_envs), autoreset,
+                           None if max_episode_steps is None else int(max_episode_steps))
+    return batch, rotor, design
+
+
+def env_seeds(seed: int | list[int] | None, num_envs: int, rng: np.random.Generator | None) -> list[int] | None:
+    """Per-env seeds: an int s gives s, s+1, ... (Gymnasium's vector convention); a list is
+    taken as is; None keeps the streams (or, before any seeding, draws from ``rng``)."""
+    if seed is None:
+        if rng is None:
+            return None
+        return [int(x) for x in rng.integers(0, 2**63 - 1, size=num_envs)]
+    if isinstance(seed, (list, tuple, np.ndarray)):
+        seeds = [int(s) for s in seed]
+        if len(seeds) != num_envs:
+            raise ValueError(f"seed: expected {num_envs} seeds, got {len(seeds)}")
+    else:
+        seeds = [int(seed) + i for i in range(num_envs)]
+    if any(s < 0 for s in seeds):
+        raise ValueError(f"seed: expected non-negative integers, got {seed!r}")
+    return [s % 2**64 for s in seeds]
+
+
+def check_actions(actions: Any, n_envs: int, n_actions: int, vector: bool) -> np.ndarray:
+    """Actions -> float64 (n_envs, n_actions); ValueError on wrong shape/dtype or non-finite
+    values (naming the env index and component). Values outside [-1, 1] are clipped later."""
+    a = np.asarray(actions)
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"action: expected a float array, got dtype {a.dtype}")
+    expected = (n_envs, n_actions) if vector else (n_actions,)
+    if a.shape != expected:
+        raise ValueError(f"action: expected shape {expected}, got {a.shape}")
+    a = a.astype(np.float64).reshape(n_envs, n_actions)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        env, comp = map(int, np.argwhere(bad)[0])
+        where = f"env {env}, component {comp}" if vector else f"component {comp}"
+        raise ValueError(f"action: expected finite values, got {a[env, comp]} at {where}")
+    return a

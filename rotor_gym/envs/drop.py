@@ -1,0 +1,73 @@
+"""``RotorDrop-v0``: catch a dropped, spinning rotor and re-levitate it."""
+
+from __future__ import annotations
+
+from rotor_gym.envs import _docs
+from rotor_gym.envs.base import RotorEnv
+from rotor_gym.envs.vector import RotorVectorEnv
+
+MAX_EPISODE_STEPS = 300
+
+_DEFAULTS = {"speed_range_hz": (50.0, 150.0), "unbalance_range_gmm": (0.0, 1000.0), "phase_range_deg": (0.0, 360.0),
+             "power_loss_range_s": (0.02, 0.2)}
+
+DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levitate it.
+
+    ## Description
+
+    A 627 kg flexible compressor rotor (76-node Timoshenko FE model reduced to 50 Craig-Bampton
+    coordinates; ``rotor="paper"``) runs at 50-150 Hz on three active magnetic bearings, levitated
+    by the baseline LQR, with a random unbalance at the exciter end. The AMB power is lost for a
+    random 20-200 ms: the rotor drops onto its touchdown bearings (TDBs; 0.2 mm clearance, the
+    paper's Hertz contact with Hunt-Crossley damping and Coulomb-Stribeck friction) and bounces or
+    whirls. When the power returns the agent commands the six AMB currents and must catch the
+    rotor and lift it back to the bearing axis without large TDB forces, within the current limits.
+""" + _docs.ACTION + _docs.OBSERVATION + _docs.REWARDS + """
+    ## Starting State
+
+    Each reset draws (uniformly, from a per-env random stream): speed in ``speed_range_hz``,
+    unbalance in ``unbalance_range_gmm`` at the rotor file's [unbalance] node with phase in
+    ``phase_range_deg``, power-loss duration in ``power_loss_range_s``. The rotor starts levitated
+    on the static currents and is held by the baseline for ``settle_time_s`` (10 ms); then the
+    fault (``fault_mode``: ``"power_loss"``, all AMB forces zero, or ``"controller_trip"``, bias on
+    and control currents zero) lasts the sampled duration. With ``power_loss_in_reset=True``
+    (default) all this happens inside ``reset``: the first observation is the moment the power
+    returns (rotor on or bouncing in the TDBs) and every step is controlled. With ``False`` the
+    episode starts at the power loss; actions have no effect until power returns (observation
+    index 19 = 0).
+
+    ``reset(options=...)`` overrides any range for one episode: ``speed_range_hz``,
+    ``unbalance_range_gmm``, ``phase_range_deg``, ``power_loss_range_s`` (a number fixes the
+    value) or the aliases ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``, and
+    ``fault_mode``.
+""" + _docs.EPISODE_END.format(steps=MAX_EPISODE_STEPS, seconds=MAX_EPISODE_STEPS / 1000) + """
+    ## Arguments
+
+    ``gymnasium.make("RotorDrop-v0", **kwargs)``; ``gymnasium.make_vec("RotorDrop-v0", num_envs=N,
+    **kwargs)`` gives the native :class:`RotorDropVectorEnv`.
+
+    | Argument                | Default        | Meaning                                               |
+    |-------------------------|----------------|-------------------------------------------------------|
+    | ``speed_range_hz``      | (50, 150)      | spin speed range (Hz)                                 |
+    | ``unbalance_range_gmm`` | (0, 1000)      | unbalance range (g mm)                                |
+    | ``phase_range_deg``     | (0, 360)       | unbalance phase range (deg)                           |
+    | ``power_loss_range_s``  | (0.02, 0.2)    | power-loss duration range (s)                         |
+    | ``fault_mode``          | "power_loss"   | or "controller_trip"                                  |
+    | ``power_loss_in_reset`` | True           | simulate the fault inside reset (see Starting State)  |
+    | ``settle_time_s``       | 0.01           | levitated time before the fault (s)                   |""" + _docs.COMMON_ARGS + """
+    ## Version History
+
+    * v0: initial version (rotor_gym 0.1).
+"""
+
+
+class RotorDropEnv(RotorEnv):
+    __doc__ = DOC
+    _task = "drop"
+    _defaults = _DEFAULTS
+
+
+class RotorDropVectorEnv(RotorVectorEnv):
+    __doc__ = "Native vector version of ``RotorDrop-v0`` (see :class:`RotorDropEnv` and :class:`RotorVectorEnv`).\n\n    " + DOC
+    _task = "drop"
+    _defaults = _DEFAULTS
