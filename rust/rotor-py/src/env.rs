@@ -111,8 +111,8 @@ fn per_tdb<'py, T: numpy::Element + Clone>(py: Python<'py>, n: usize, k: usize, 
 /// Info of every env as a dict of fresh arrays.
 fn info_dict<'py>(py: Python<'py>, batch: &Batch) -> PyResult<Bound<'py, PyDict>> {
     let n = batch.len();
-    let k = batch.env(0).record().peak_forces.len();
-    let r = |i: usize| -> &StepRecord { batch.env(i).record() };
+    let k = batch.info(0).record.peak_forces.len();
+    let r = |i: usize| -> &StepRecord { &batch.info(i).record };
     let d = PyDict::new(py);
     d.set_item("reward_displacement", per_env(py, n, |i| r(i).terms.displacement))?;
     d.set_item("reward_force", per_env(py, n, |i| r(i).terms.force))?;
@@ -124,19 +124,19 @@ fn info_dict<'py>(py: Python<'py>, batch: &Batch) -> PyResult<Bound<'py, PyDict>
     d.set_item("tdb_y_m", per_tdb(py, n, k, |i, j| r(i).tdb_y[j]))?;
     d.set_item("impacts", per_tdb(py, n, k, |i, j| r(i).impacts[j] as i64))?;
     d.set_item("impacts_after_power", per_tdb(py, n, k, |i, j| r(i).impacts_after_power[j] as i64))?;
-    d.set_item("currents_a", per_tdb(py, n, batch.n_actions(), |i, j| batch.env(i).simulation().currents()[j]))?;
+    d.set_item("currents_a", per_tdb(py, n, batch.n_actions(), |i, j| batch.info(i).currents[j]))?;
     d.set_item("levitated", per_env(py, n, |i| r(i).levitated))?;
     d.set_item("power_on", per_env(py, n, |i| r(i).power_on))?;
     d.set_item("diverged", per_env(py, n, |i| r(i).diverged))?;
     d.set_item("is_success", per_env(py, n, |i| r(i).is_success))?;
     d.set_item("levitated_time_s", per_env(py, n, |i| r(i).levitated_time))?;
     d.set_item("time_since_power_s", per_env(py, n, |i| r(i).time_since_power))?;
-    d.set_item("time_s", per_env(py, n, |i| batch.env(i).simulation().time()))?;
-    d.set_item("elapsed_steps", per_env(py, n, |i| batch.env(i).elapsed() as i64))?;
-    d.set_item("speed_hz", per_env(py, n, |i| batch.env(i).params().spin / (2.0 * PI)))?;
-    d.set_item("unbalance_gmm", per_env(py, n, |i| batch.env(i).params().unbalance * 1e6))?;
-    d.set_item("phase_deg", per_env(py, n, |i| batch.env(i).params().phase.to_degrees()))?;
-    d.set_item("power_loss_s", per_env(py, n, |i| batch.env(i).params().power_loss))?;
+    d.set_item("time_s", per_env(py, n, |i| batch.info(i).time))?;
+    d.set_item("elapsed_steps", per_env(py, n, |i| batch.info(i).elapsed as i64))?;
+    d.set_item("speed_hz", per_env(py, n, |i| batch.info(i).params.spin / (2.0 * PI)))?;
+    d.set_item("unbalance_gmm", per_env(py, n, |i| batch.info(i).params.unbalance * 1e6))?;
+    d.set_item("phase_deg", per_env(py, n, |i| batch.info(i).params.phase.to_degrees()))?;
+    d.set_item("power_loss_s", per_env(py, n, |i| batch.info(i).params.power_loss))?;
     d.set_item("autoreset", per_env(py, n, |i| batch.was_reset(i)))?;
     Ok(d)
 }
@@ -236,8 +236,8 @@ impl PyEnvBatch {
             info.set_item("final_obs", fin.into_pyarray(py))?;
         }
         info.set_item("has_final", per_env(py, n, |i| has_final[i]))?;
-        let reward = per_env(py, n, |i| batch.env(i).record().reward);
-        let terminated = per_env(py, n, |i| !batch.was_reset(i) && batch.env(i).record().terminated);
+        let reward = per_env(py, n, |i| batch.info(i).record.reward);
+        let terminated = per_env(py, n, |i| !batch.was_reset(i) && batch.info(i).record.terminated);
         let truncated = per_env(py, n, |i| batch.truncated(i));
         Ok((obs_array(py, &batch), reward, terminated, truncated, info))
     }

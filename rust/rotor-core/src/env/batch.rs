@@ -1,11 +1,13 @@
 //! A batch of environments stepped in parallel (rayon): the native vector env, the SB3
 //! adapter and the single env (a batch of one without autoreset) all run through here.
 //!
+//! A batch of one runs on the calling thread; larger batches on [`super::pool`].
 //! Each env has its own random stream and state, so env i's trajectory depends only on its own
 //! seed and actions: results are identical for any batch size and thread count.
 
 use super::config::EnvConfig;
-use super::episode::{Episode, ResetOptions};
+use super::episode::{Episode, EpisodeParams, ResetOptions, StepRecord};
+use super::pool::pool;
 use crate::control::LinearController;
 use crate::error::RotorError;
 use crate::sim::Simulation;
@@ -25,8 +27,35 @@ pub enum Autoreset {
     SameStep,
 }
 
+/// What a step reports for one env: the step's record and the episode's values. For an env
+/// whose episode ended in a SAME_STEP batch step, this describes the terminal step (the
+/// observation already belongs to the next episode).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct EnvInfo {
+    pub record: StepRecord,
+    pub params: EpisodeParams,
+    /// Steps since the episode's first observation.
+    pub elapsed: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Applied currents (A).
+    pub currents: Vec<f64>,
+}
+
+impl EnvInfo {
+    fn capture(&mut self, env: &Episode) {
+        self.record.clone_from(env.record());
+        self.params = *env.params();
+        self.elapsed = env.elapsed();
+        self.time = env.simulation().time();
+        self.currents.clear();
+        self.currents.extend_from_slice(env.simulation().currents());
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Slot {
+    info: EnvInfo,
     env: Episode,
     pending_reset: bool,
     truncated: bool,
@@ -46,9 +75,11 @@ impl Slot {
             self.pending_reset = false;
             self.was_reset = true;
             self.reset_quietly(None);
+            self.info.capture(&self.env);
             return;
         }
         self.env.step(action);
+        self.info.capture(&self.env);
         let terminated = self.env.record().terminated;
         self.truncated = !terminated && max_steps.is_some_and(|m| self.env.elapsed() >= m);
         if terminated || self.truncated {
@@ -102,7 +133,7 @@ impl Batch {
         let first = Episode::new(config, template.clone(), baseline.clone())?;
         let dim = first.obs().len();
         let n_actions = first.max_current().len();
-        let slot = Slot { env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim] };
+        let slot = Slot { info: EnvInfo::default(), env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim] };
         Ok(Self { slots: vec![slot; num_envs], autoreset, max_episode_steps, n_actions })
     }
 
@@ -141,16 +172,22 @@ impl Batch {
             }
         }
         options.apply(&self.slots[0].env.config().scenario)?;
-        self.slots.par_iter_mut().enumerate().try_for_each(|(i, slot)| {
+        let reset = |(i, slot): (usize, &mut Slot)| -> Result<(), RotorError> {
             if mask.is_none_or(|m| m[i]) {
                 slot.pending_reset = false;
                 slot.was_reset = false;
                 slot.has_final = false;
                 slot.truncated = false;
                 slot.env.reset(seeds.map(|s| s[i]), options)?;
+                slot.info.capture(&slot.env);
             }
             Ok(())
-        })
+        };
+        if self.slots.len() == 1 {
+            self.slots.iter_mut().enumerate().try_for_each(reset)
+        } else {
+            pool().install(|| self.slots.par_iter_mut().enumerate().try_for_each(reset))
+        }
     }
 
     /// One step of every env; `actions` is row-major (num_envs × n_actions).
@@ -160,8 +197,18 @@ impl Batch {
             return Err(RotorError::InvalidArgument { name: "actions", expected: format!("{} values ({} envs x {m})", self.slots.len() * m, self.slots.len()), got: format!("{}", actions.len()) });
         }
         let (mode, max_steps) = (self.autoreset, self.max_episode_steps);
-        self.slots.par_iter_mut().zip(actions.par_chunks(m)).for_each(|(slot, a)| slot.step(a, mode, max_steps));
+        if self.slots.len() == 1 {
+            self.slots[0].step(actions, mode, max_steps);
+        } else {
+            let slots = &mut self.slots;
+            pool().install(|| slots.par_iter_mut().zip(actions.par_chunks(m)).for_each(|(slot, a)| slot.step(a, mode, max_steps)));
+        }
         Ok(())
+    }
+
+    /// Env i's report of the last step or reset (see [`EnvInfo`]).
+    pub fn info(&self, i: usize) -> &EnvInfo {
+        &self.slots[i].info
     }
 
     pub fn truncated(&self, i: usize) -> bool {

@@ -274,8 +274,9 @@ impl Episode {
     /// One control period under `action` (length 2 n_amb, clipped to [−1, 1]; NaN counts as 0).
     pub fn step(&mut self, action: &[f64]) {
         if self.diverged {
-            self.record.reward = 0.0;
-            self.record.terms = RewardTerms::default();
+            // Diverged in the reset phases (or stepped on after the end): end with the penalty.
+            self.record.terms = RewardTerms { termination: -self.config.reward.termination_penalty, ..Default::default() };
+            self.record.reward = self.record.terms.total();
             self.record.terminated = true;
             self.record.diverged = true;
             return;

@@ -7,8 +7,9 @@ pub mod batch;
 pub mod config;
 pub mod episode;
 pub mod observation;
+pub mod pool;
 pub mod reward;
 
-pub use batch::{Autoreset, Batch};
+pub use batch::{Autoreset, Batch, EnvInfo};
 pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, Task};
 pub use episode::{Episode, EpisodeParams, ResetOptions, StepRecord};
