@@ -31,7 +31,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from rotor_gym import drop_command, study_commands
+from rotor_gym import bench, drop_command, study_commands
 from rotor_gym._core import RotorGymError
 
 #: Default Campbell speeds [Hz] when neither --speeds-hz nor --max-speed-hz is given.
@@ -136,6 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     drop_command.add_parser(sub, rotor_help, _finite_float, MissingDependencyError)
     study_commands.add_parsers(sub, rotor_help, _finite_float, _positive_int, _speed_list, MissingDependencyError)
+    bench.add_parser(sub)
     return parser
 
 
