@@ -15,7 +15,6 @@ Requires ``stable-baselines3`` (``pip install rotor_gym[train]``).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any, Iterable, Sequence
 
 import gymnasium
@@ -23,7 +22,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from rotor_gym.envs.base import action_space, info_row, observation_space
-from rotor_gym.envs.config import EnvArgs, check_actions, env_seeds, make_batch, reset_options
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.registration import ENV_IDS
 
 _TASKS = {"RotorDrop-v0": ("drop", "rotor_gym.envs.drop"), "RotorLevitate-v0": ("levitate", "rotor_gym.envs.levitate")}
@@ -45,19 +44,12 @@ class RotorVecEnv(VecEnv):
             raise ValueError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
         task, module = _TASKS[env_id]
         defaults = __import__(module, fromlist=["_DEFAULTS"])._DEFAULTS
-        unknown = set(kwargs) - set(EnvArgs.__dataclass_fields__) - {"task"}
-        if unknown or "task" in kwargs:
-            raise TypeError(f"RotorVecEnv: unknown arguments {sorted(unknown | ({'task'} & set(kwargs)))}")
         if max_episode_steps is None:
             max_episode_steps = gymnasium.spec(env_id).max_episode_steps
         self.env_id, self.max_episode_steps, self._kwargs = env_id, max_episode_steps, dict(kwargs)
-        self.args = replace(EnvArgs(task=task), **{**defaults, **kwargs})
-        self._batch, self.rotor, self.baseline_design = make_batch(self.args, int(num_envs), "same_step", max_episode_steps)
+        attach_batch(self, env_args(task, defaults, kwargs, "RotorVecEnv"), int(num_envs), "same_step", max_episode_steps)
         self.render_mode = None
         super().__init__(int(num_envs), observation_space(self._batch.obs_dim), action_space(self._batch.n_actions))
-        self.clearance = self._batch.clearance
-        self.max_current = np.array(self._batch.max_current)
-        self.control_period = self.args.control_period_s
         self._actions: np.ndarray | None = None
         self._first_seed = seed
         self._started = False

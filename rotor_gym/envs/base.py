@@ -6,14 +6,14 @@ the results as Gymnasium expects (float32 observation, Python ``float``/``bool``
 
 from __future__ import annotations
 
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rotor_gym.envs.config import EnvArgs, check_actions, env_seeds, make_batch, reset_options
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import OrbitRenderer
 
 OBS_LIMIT = 10.0
@@ -49,19 +49,11 @@ class RotorEnv(gym.Env[np.ndarray, np.ndarray]):
     def __init__(self, render_mode: str | None = None, **kwargs: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        unknown = set(kwargs) - set(EnvArgs.__dataclass_fields__) - {"task"}
-        if unknown or "task" in kwargs:
-            allowed = sorted(set(EnvArgs.__dataclass_fields__) - {"task"})
-            raise TypeError(f"{type(self).__name__}: unknown arguments {sorted(unknown | ({'task'} & set(kwargs)))}; expected some of {allowed}")
         self._kwargs = dict(kwargs)
-        self.args = replace(EnvArgs(task=self._task), **{**self._defaults, **kwargs})
-        self._batch, self.rotor, self.baseline_design = make_batch(self.args, 1, "disabled", None)
+        attach_batch(self, env_args(self._task, self._defaults, kwargs, type(self).__name__), 1, "disabled", None)
         self.observation_space = observation_space(self._batch.obs_dim)
         self.action_space = action_space(self._batch.n_actions)
         self.render_mode = render_mode
-        self.clearance = self._batch.clearance
-        self.max_current = np.array(self._batch.max_current)
-        self.control_period = self.args.control_period_s
         self._renderer = OrbitRenderer(len(self.rotor.tdbs), self.clearance) if render_mode == "rgb_array" else None
         self._seeded = False
 

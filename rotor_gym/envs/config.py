@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal, Mapping
 
 import numpy as np
@@ -200,16 +200,31 @@ def resolve_rotor(rotor: Any) -> Rotor:
     return load_rotor(rotor)
 
 
-def make_batch(args: EnvArgs, num_envs: int, autoreset: str, max_episode_steps: int | None):
-    """The Rust batch for these arguments, with its rotor and baseline design."""
+def env_args(task: Task, defaults: Mapping[str, Any], kwargs: Mapping[str, Any], owner: str) -> EnvArgs:
+    """Keyword arguments of an env constructor -> :class:`EnvArgs` (unknown names rejected)."""
+    allowed = set(EnvArgs.__dataclass_fields__) - {"task"}
+    unknown = set(kwargs) - allowed
+    if unknown:
+        raise TypeError(f"{owner}: unknown arguments {sorted(unknown)}; expected some of {sorted(allowed)}")
+    return replace(EnvArgs(task=task), **{**defaults, **kwargs})
+
+
+def attach_batch(owner: Any, args: EnvArgs, num_envs: int, autoreset: str, max_episode_steps: int | None) -> None:
+    """Builds the Rust batch for ``args`` and sets on ``owner`` (single env, vector env, SB3
+    adapter): ``args``, ``_batch``, ``rotor``, ``baseline_design`` (the LQR), ``clearance`` (m,
+    the observation's length scale), ``max_current`` (A per axis), ``control_period`` (s)."""
     from rotor_gym import _core
 
     rotor = resolve_rotor(args.rotor)
     cfg = core_config(args)
     design = baseline_design(rotor, args)
-    batch = _core.EnvBatch(rotor._core, cfg, design.controller_matrices(), int(num_envs), autoreset,
-                           None if max_episode_steps is None else int(max_episode_steps))
-    return batch, rotor, design
+    owner.args = args
+    owner._batch = _core.EnvBatch(rotor._core, cfg, design.controller_matrices(), int(num_envs), autoreset,
+                                  None if max_episode_steps is None else int(max_episode_steps))
+    owner.rotor, owner.baseline_design = rotor, design
+    owner.clearance = owner._batch.clearance
+    owner.max_current = np.array(owner._batch.max_current)
+    owner.control_period = args.control_period_s
 
 
 def env_seeds(seed: int | list[int] | None, num_envs: int, rng: np.random.Generator | None) -> list[int] | None:

@@ -9,7 +9,6 @@ same seed (an int seed s gives env i the seed s + i) and driven by the same acti
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -17,7 +16,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from rotor_gym.envs.base import action_space, observation_space
-from rotor_gym.envs.config import EnvArgs, check_actions, env_seeds, make_batch, reset_options
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import OrbitRenderer
 
 
@@ -39,22 +38,16 @@ class RotorVectorEnv(VectorEnv):
             raise ValueError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        unknown = set(kwargs) - set(EnvArgs.__dataclass_fields__) - {"task"}
-        if unknown or "task" in kwargs:
-            raise TypeError(f"{type(self).__name__}: unknown arguments {sorted(unknown | ({'task'} & set(kwargs)))}")
         self._kwargs = dict(kwargs)
-        self.args = replace(EnvArgs(task=self._task), **{**self._defaults, **kwargs})
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
-        self._batch, self.rotor, self.baseline_design = make_batch(self.args, self.num_envs, "next_step", max_episode_steps)
+        attach_batch(self, env_args(self._task, self._defaults, kwargs, type(self).__name__), self.num_envs, "next_step",
+                     max_episode_steps)
         self.single_observation_space = observation_space(self._batch.obs_dim)
         self.single_action_space = action_space(self._batch.n_actions)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = render_mode
-        self.clearance = self._batch.clearance
-        self.max_current = np.array(self._batch.max_current)
-        self.control_period = self.args.control_period_s
         self._renderer = OrbitRenderer(len(self.rotor.tdbs), self.clearance) if render_mode == "rgb_array" else None
         self._seeded = False
 
