@@ -133,7 +133,9 @@ impl Batch {
         let first = Episode::new(config, template.clone(), baseline.clone())?;
         let dim = first.obs().len();
         let n_actions = first.max_current().len();
-        let slot = Slot { info: EnvInfo::default(), env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim] };
+        let mut info = EnvInfo::default();
+        info.capture(&first);
+        let slot = Slot { info, env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim] };
         Ok(Self { slots: vec![slot; num_envs], autoreset, max_episode_steps, n_actions })
     }
 

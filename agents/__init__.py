@@ -1,0 +1,1 @@
+"""Training and evaluation of learned controllers for the rotor_gym environments (SB3)."""

@@ -1,0 +1,346 @@
+#!/usr/bin/env python3
+"""Compare the LQR baseline with learned policies on a fixed, seeded RotorDrop-v0 scenario suite.
+
+    python agents/compare.py                                   # LQR vs every shipped policy, full suite
+    python agents/compare.py --policies lqr,agents/policies/ppo-drop-residual/model.zip --scenarios quick --json out.json
+
+Suite (``full``): speed 50/100/150 Hz x unbalance 0/500/1000 g mm x power loss short (50 ms) /
+long (150 ms) x unbalance phase 0/90/180/270 deg = 72 episodes; ``quick``: phase 0 only (18).
+Episode i uses seed ``EVAL_SEED_BASE + i`` (disjoint from every training seed; asserted), so
+sensor noise and everything else is identical for every policy and every run.
+
+Every policy runs through the same native vector env (``RotorDropVectorEnv``, 300 steps of
+1 ms after power returns) and observation path: the LQR as ``LqrPolicy.for_env`` in
+``action_mode="direct"``; a learned policy in the action mode it was trained with (read from
+its ``run.json``) — in residual mode the env adds the same LQR to the policy's action.
+
+Metrics per episode, all counted from the moment power returns (the episode start):
+``success`` — levitated without interruption for the last >= 50 ms of the episode (levitated:
+power on, no TDB contact in the step, every sensor within 0.25 clearance = 50 um), i.e.
+re-levitated and held; ``time_to_relevitate_s`` — start of that final levitated stretch
+(successful episodes only); ``peak_force_after_power_n`` — largest TDB force; ``impacts_after_power``
+— rising crossings of 10 kN summed over the TDBs; ``rms_current_a`` and ``peak_current_a`` over
+the six AMB axes. An episode that ends early (TDB force above 100 kN, divergence) is a failure.
+
+Security: learned policies are SB3 ``.zip`` files, which contain pickles: pass only files from a
+trusted source (see agents/common.py for how they are loaded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from agents.common import EVAL_SEED_BASE, POLICIES_DIR, TRAIN_SEED_LIMIT, assert_disjoint, load_model
+
+EPISODE_STEPS = 300
+METRICS = ("success_rate", "time_to_relevitate_s", "peak_force_after_power_n", "impacts_after_power", "rms_current_a",
+           "peak_current_a")
+#: The scenario whose orbits are plotted (LQR vs learned).
+ORBIT_SCENARIO = {"speed_hz": 150.0, "unbalance_gmm": 1000.0, "power_loss_s": 0.15, "phase_deg": 0.0}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    index: int
+    speed_hz: float
+    unbalance_gmm: float
+    power_loss_s: float
+    phase_deg: float
+
+    @property
+    def seed(self) -> int:
+        return EVAL_SEED_BASE + self.index
+
+    @property
+    def loss(self) -> str:
+        return "short" if self.power_loss_s < 0.1 else "long"
+
+    def options(self) -> dict[str, float]:
+        return {"speed_hz": self.speed_hz, "unbalance_gmm": self.unbalance_gmm, "power_loss_s": self.power_loss_s,
+                "phase_deg": self.phase_deg}
+
+
+def scenario_suite(kind: str) -> list[Scenario]:
+    phases = {"quick": (0.0,), "full": (0.0, 90.0, 180.0, 270.0)}.get(kind)
+    if phases is None:
+        raise ValueError(f"--scenarios: expected 'quick' or 'full', got {kind!r}")
+    out = []
+    for speed in (50.0, 100.0, 150.0):
+        for unbalance in (0.0, 500.0, 1000.0):
+            for loss in (0.05, 0.15):
+                for phase in phases:
+                    out.append(Scenario(len(out), speed, unbalance, loss, phase))
+    return out
+
+
+@dataclass
+class EpisodeResult:
+    scenario: int
+    success: bool
+    time_to_relevitate_s: float | None
+    peak_force_after_power_n: float
+    impacts_after_power: int
+    rms_current_a: float
+    peak_current_a: float
+    steps: int
+
+
+class Policy:
+    """A named controller with the action mode of the env it runs in."""
+
+    def __init__(self, name: str, action_mode: str, make: Callable[[Any], Callable[[np.ndarray, np.ndarray], np.ndarray]]):
+        self.name, self.action_mode, self.make = name, action_mode, make
+
+
+def lqr_policy() -> Policy:
+    from rotor_gym.lqr import LqrPolicy
+
+    def make(venv: Any):
+        policy = LqrPolicy.for_env(venv)
+        state: dict[str, Any] = {"x": None}
+
+        def act(obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+            action, state["x"] = policy.predict(obs, state["x"], episode_start=start)
+            return action
+
+        return act
+
+    return Policy("lqr", "direct", make)
+
+
+def learned_policy(path: Path) -> Policy:
+    record = path.with_name("run.json")
+    if not record.exists():
+        raise ValueError(f"{path}: expected its run record {record.name} next to it (written by train.py)")
+    info = json.loads(record.read_text())
+    if info.get("env_id") != "RotorDrop-v0":
+        raise ValueError(f"{path}: trained on {info.get('env_id')!r}; the comparison suite is RotorDrop-v0")
+    train_seeds = info.get("train_env_seeds", [0, 0]) + info.get("eval_callback_seeds", [0, 0])
+    assert_disjoint(train_seeds, [EVAL_SEED_BASE])
+    model = load_model(path)
+
+    def make(venv: Any):
+        def act(obs: np.ndarray, start: np.ndarray) -> np.ndarray:
+            return model.predict(obs, deterministic=True)[0]
+
+        return act
+
+    name = path.parent.name if path.stem in ("model", "best_model") else path.stem
+    return Policy(name, info["action_mode"], make)
+
+
+def run_policy(policy: Policy, scenarios: list[Scenario], orbit_index: int | None = None) -> tuple[list[EpisodeResult], dict[str, Any] | None]:
+    """All scenarios at once in one vector env; returns per-episode results and, for
+    ``orbit_index``, the rotor-centre trace at each TDB."""
+    from rotor_gym.envs import RotorDropVectorEnv
+
+    n = len(scenarios)
+    venv = RotorDropVectorEnv(num_envs=n, max_episode_steps=EPISODE_STEPS, action_mode=policy.action_mode)
+    seeds = [s.seed for s in scenarios]
+    assert_disjoint(range(0, TRAIN_SEED_LIMIT), seeds)
+    obs = None
+    for i, s in enumerate(scenarios):
+        mask = np.zeros(n, bool)
+        mask[i] = True
+        obs, _ = venv.reset(seed=seeds, options={"reset_mask": mask, **s.options()})
+    act = policy.make(venv)
+    active = np.ones(n, bool)
+    peak = np.zeros(n)
+    sq_current = np.zeros(n)
+    peak_current = np.zeros(n)
+    steps = np.zeros(n, int)
+    final: list[dict[str, Any] | None] = [None] * n
+    trace: dict[str, list] = {"x": [], "y": [], "force": []}
+    start = np.ones(n, bool)
+    for _ in range(EPISODE_STEPS):
+        action = np.asarray(act(obs, start), dtype=np.float32)
+        start[:] = False
+        obs, reward, terminated, truncated, info = venv.step(action)
+        cur = info["currents_a"]
+        peak[active] = np.maximum(peak[active], info["tdb_force_n"][active].max(axis=1))
+        sq_current[active] += (cur[active] ** 2).mean(axis=1)
+        peak_current[active] = np.maximum(peak_current[active], np.abs(cur[active]).max(axis=1))
+        steps[active] += 1
+        if orbit_index is not None and active[orbit_index]:
+            trace["x"].append(info["tdb_x_m"][orbit_index].tolist())
+            trace["y"].append(info["tdb_y_m"][orbit_index].tolist())
+            trace["force"].append(info["tdb_force_n"][orbit_index].tolist())
+        done = (terminated | truncated) & active
+        for i in np.flatnonzero(done):
+            final[i] = {"success": bool(info["is_success"][i] and truncated[i]),
+                        "levitated_time_s": float(info["levitated_time_s"][i]),
+                        "time_since_power_s": float(info["time_since_power_s"][i]),
+                        "impacts": int(info["impacts_after_power"][i].sum())}
+        active &= ~done
+        if not active.any():
+            break
+    results = []
+    for i, s in enumerate(scenarios):
+        f = final[i]
+        assert f is not None, "every episode ends within EPISODE_STEPS"
+        t_relev = f["time_since_power_s"] - f["levitated_time_s"] if f["success"] else None
+        results.append(EpisodeResult(s.index, f["success"], t_relev, float(peak[i]), f["impacts"],
+                                     float(np.sqrt(sq_current[i] / steps[i])), float(peak_current[i]), int(steps[i])))
+    return results, (trace if orbit_index is not None else None)
+
+
+def summarise(results: list[EpisodeResult]) -> dict[str, Any]:
+    times = [r.time_to_relevitate_s for r in results if r.time_to_relevitate_s is not None]
+    return {
+        "episodes": len(results),
+        "success_rate": float(np.mean([r.success for r in results])),
+        "time_to_relevitate_s": float(np.mean(times)) if times else None,
+        "peak_force_after_power_n": float(np.mean([r.peak_force_after_power_n for r in results])),
+        "impacts_after_power": float(np.mean([r.impacts_after_power for r in results])),
+        "rms_current_a": float(np.mean([r.rms_current_a for r in results])),
+        "peak_current_a": float(np.mean([r.peak_current_a for r in results])),
+    }
+
+
+def groups(scenarios: list[Scenario], results: list[EpisodeResult]) -> dict[str, dict[str, Any]]:
+    by: dict[str, list[EpisodeResult]] = {}
+    for s, r in zip(scenarios, results):
+        for key in (f"speed={s.speed_hz:g}Hz", f"unbalance={s.unbalance_gmm:g}gmm", f"power_loss={s.loss}"):
+            by.setdefault(key, []).append(r)
+    return {k: summarise(v) for k, v in by.items()}
+
+
+def markdown_table(policies: dict[str, dict[str, Any]]) -> str:
+    head = "| policy | success rate | time to re-levitate (ms) | peak TDB force after power (kN) | impacts > 10 kN | RMS current (A) | peak current (A) |"
+    lines = [head, "|---|---|---|---|---|---|---|"]
+    for name, m in policies.items():
+        t = "–" if m["time_to_relevitate_s"] is None else f"{1e3 * m['time_to_relevitate_s']:.1f}"
+        lines.append(f"| {name} | {m['success_rate']:.2f} | {t} | {m['peak_force_after_power_n'] / 1e3:.1f} | "
+                     f"{m['impacts_after_power']:.2f} | {m['rms_current_a']:.2f} | {m['peak_current_a']:.2f} |")
+    return "\n".join(lines)
+
+
+def plot(report: dict[str, Any], traces: dict[str, Any], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    names = list(report["policies"])
+    group_keys = [k for k in next(iter(report["groups"].values()))]
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5))
+    for ax, metric in zip(axes.ravel(), METRICS):
+        width = 0.8 / len(names)
+        for j, name in enumerate(names):
+            vals = [report["groups"][name][g][metric] for g in group_keys]
+            vals = [np.nan if v is None else v for v in vals]
+            ax.bar(np.arange(len(group_keys)) + j * width, vals, width, label=name)
+        ax.set_xticks(np.arange(len(group_keys)) + 0.4 - width / 2, group_keys, rotation=35, ha="right", fontsize=8)
+        ax.set_title(metric)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "metrics-by-group.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    written.append(path)
+
+    if traces:
+        fig, axes = plt.subplots(1, 3, figsize=(13, 4.4))
+        tdbs = ("TDB-CD1", "TDB-CD2", "TDB-ES")
+        for k, ax in enumerate(axes):
+            circle = np.linspace(0, 2 * np.pi, 200)
+            ax.plot(0.2 * np.cos(circle), 0.2 * np.sin(circle), color="grey", lw=1)
+            for name, tr in traces.items():
+                ax.plot(1e3 * np.array(tr["x"])[:, k], 1e3 * np.array(tr["y"])[:, k], lw=0.8, label=name)
+            ax.set_aspect("equal")
+            ax.set_title(tdbs[k] if k < len(tdbs) else f"TDB {k}")
+            ax.set_xlabel("x [mm]")
+            ax.set_ylabel("y [mm]")
+        axes[0].legend(fontsize=8)
+        s = ORBIT_SCENARIO
+        fig.suptitle(f"rotor centre after power returns: {s['speed_hz']:g} Hz, {s['unbalance_gmm']:g} g mm, "
+                     f"{1e3 * s['power_loss_s']:g} ms power loss (clearance circle grey)")
+        fig.tight_layout()
+        path = out / "orbit-comparison.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def parse_policies(spec: str | None) -> list[Policy]:
+    if spec is None:
+        paths = sorted(POLICIES_DIR.glob("*/model.zip"))
+        return [lqr_policy()] + [learned_policy(p) for p in paths]
+    out = []
+    for item in [s.strip() for s in spec.split(",") if s.strip()]:
+        if item == "lqr":
+            out.append(lqr_policy())
+        else:
+            path = Path(item)
+            if not path.exists():
+                raise ValueError(f"--policies: {item!r} is neither 'lqr' nor an existing model file")
+            out.append(learned_policy(path))
+    if not out:
+        raise ValueError("--policies: expected 'lqr' and/or model paths, got nothing")
+    return out
+
+
+def compare(policies: list[Policy], scenarios: list[Scenario], with_traces: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
+    orbit = next((s.index for s in scenarios if all(getattr(s, k) == v for k, v in ORBIT_SCENARIO.items())), None)
+    position = None if orbit is None else [s.index for s in scenarios].index(orbit)
+    report: dict[str, Any] = {"scenarios": len(scenarios), "suite": [asdict(s) | {"seed": s.seed} for s in scenarios],
+                              "policies": {}, "groups": {}, "episodes": {}}
+    traces = {}
+    for p in policies:
+        results, trace = run_policy(p, scenarios, position if with_traces else None)
+        report["policies"][p.name] = summarise(results)
+        report["policies"][p.name]["action_mode"] = p.action_mode
+        report["groups"][p.name] = groups(scenarios, results)
+        report["episodes"][p.name] = [asdict(r) for r in results]
+        if trace is not None:
+            traces[p.name] = trace
+    return report, traces
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--policies", default=None, help="comma-separated: 'lqr' and/or SB3 model .zip paths (trusted files only); "
+                                                      "default: lqr and every agents/policies/*/model.zip")
+    ap.add_argument("--scenarios", default="full", choices=["quick", "full"], help="suite (default full, 72 episodes)")
+    ap.add_argument("--limit", type=int, default=None, help="only the first N scenarios of the suite")
+    ap.add_argument("--json", type=Path, default=None, help="write the report as JSON")
+    ap.add_argument("--plots", type=Path, default=None, help="write plots into this folder (needs matplotlib)")
+    args = ap.parse_args(argv)
+    scenarios = scenario_suite(args.scenarios)
+    if args.limit is not None:
+        if args.limit < 1:
+            ap.error(f"--limit: expected >= 1, got {args.limit}")
+        scenarios = scenarios[: args.limit]
+    try:
+        policies = parse_policies(args.policies)
+    except ValueError as e:
+        ap.error(str(e))
+    report, traces = compare(policies, scenarios, with_traces=args.plots is not None)
+    print(f"RotorDrop-v0 comparison, {len(scenarios)} scenarios ({args.scenarios} suite), seeds from {EVAL_SEED_BASE}")
+    print(markdown_table(report["policies"]))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=2))
+        print(f"wrote {args.json}")
+    if args.plots is not None:
+        for path in plot(report, traces, args.plots):
+            print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

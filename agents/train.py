@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Train an SB3 controller (PPO, SAC or TD3) on RotorDrop-v0 or RotorLevitate-v0.
+
+    python agents/train.py --algo ppo --env RotorDrop-v0 --action-mode residual --timesteps 1000000 --seed 0
+
+Each run folder (``--out``, default ``agents/runs/<env>-<algo>-<mode>-s<seed>``) receives:
+``run.json`` (arguments, command line, hyperparameters, env configuration, versions, wall time,
+throughput), ``monitor.csv`` (training episodes), ``evaluations.npz`` and ``eval_curve.csv``
+(deterministic evaluations on held-out seeds during training), ``best/best_model.zip`` and the
+final ``model.zip``. Hyperparameters: ``agents/hyperparams/<algo>.yml``, keyed by env id.
+
+Threads: the env batch runs on rayon threads (``RAYON_NUM_THREADS``, default all cores); torch
+is limited to ``--torch-threads`` (default 1), which suits a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from agents.common import AGENTS_DIR, ALGOS, EVAL_SEED_BASE, algo_class, assert_disjoint, load_hyperparams, train_seed_base
+
+ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU"}
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--algo", choices=ALGOS, default="ppo")
+    p.add_argument("--env", choices=["RotorDrop-v0", "RotorLevitate-v0"], default="RotorDrop-v0")
+    p.add_argument("--action-mode", choices=["residual", "direct"], default="residual")
+    p.add_argument("--timesteps", type=int, default=1_000_000, help="environment steps (default 1e6)")
+    p.add_argument("--seed", type=int, default=0, help="run seed 0..999 (training env seeds seed*1000 + i)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: from the hyperparameter file)")
+    p.add_argument("--out", type=Path, default=None, help="run folder")
+    p.add_argument("--eval-freq", type=int, default=50_000, help="env steps between evaluations (default 50000)")
+    p.add_argument("--eval-episodes", type=int, default=8, help="episodes per evaluation (default 8)")
+    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = p.parse_args(argv)
+    if args.timesteps < 1:
+        p.error(f"--timesteps: expected >= 1, got {args.timesteps}")
+    if args.n_envs is not None and args.n_envs < 1:
+        p.error(f"--n-envs: expected >= 1, got {args.n_envs}")
+    try:
+        train_seed_base(args.seed)
+    except ValueError as e:
+        p.error(str(e))
+    return args
+
+
+def model_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    """Hyperparameter file entry -> SB3 constructor arguments (names mapped, nothing evaluated)."""
+    import numpy as np
+    import torch.nn as nn
+
+    kw = {k: v for k, v in hp.items() if k not in ("n_envs", "policy", "log_std_init", "action_noise_std")}
+    policy_kwargs = dict(kw.pop("policy_kwargs", {}) or {})
+    if "activation_fn" in policy_kwargs:
+        name = policy_kwargs["activation_fn"]
+        if name not in ACTIVATIONS:
+            raise ValueError(f"policy_kwargs.activation_fn: expected one of {sorted(ACTIVATIONS)}, got {name!r}")
+        policy_kwargs["activation_fn"] = getattr(nn, ACTIVATIONS[name])
+    if "log_std_init" in hp:
+        policy_kwargs["log_std_init"] = float(hp["log_std_init"])
+    kw["policy_kwargs"] = policy_kwargs
+    if "action_noise_std" in hp:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        kw["action_noise"] = NormalActionNoise(np.zeros(n_actions), float(hp["action_noise_std"]) * np.ones(n_actions))
+    return kw
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    import numpy as np
+    import stable_baselines3
+    import torch
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    import rotor_gym
+    from rotor_gym.sb3 import RotorVecEnv
+
+    torch.set_num_threads(args.torch_threads)
+    hp = load_hyperparams(args.algo, args.env)
+    n_envs = args.n_envs or int(hp.get("n_envs", 8))
+    if n_envs > 500:
+        raise SystemExit(f"--n-envs: expected at most 500 (seed layout), got {n_envs}")
+    base = train_seed_base(args.seed)
+    train_seeds = range(base, base + n_envs)
+    eval_seeds_cb = range(base + 500, base + 500 + 4)
+    assert_disjoint(list(train_seeds) + list(eval_seeds_cb), [EVAL_SEED_BASE])
+
+    out = args.out or AGENTS_DIR / "runs" / f"{args.env}-{args.algo}-{args.action_mode}-s{args.seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    env_kwargs = {"action_mode": args.action_mode}
+    venv = VecMonitor(RotorVecEnv(args.env, num_envs=n_envs, seed=base, **env_kwargs), filename=str(out / "monitor.csv"),
+                      info_keywords=("is_success",))
+    eval_env = VecMonitor(RotorVecEnv(args.env, num_envs=4, seed=eval_seeds_cb.start, **env_kwargs))
+    callback = EvalCallback(eval_env, n_eval_episodes=args.eval_episodes, eval_freq=max(1, args.eval_freq // n_envs),
+                            log_path=str(out), best_model_save_path=str(out / "best"), deterministic=True, verbose=0)
+    cls = algo_class(args.algo)
+    # SB3 seeds the VecEnv with `seed` (env i: seed + i): pass the run's seed base.
+    model = cls(hp.get("policy", "MlpPolicy"), venv, seed=base, device="cpu", verbose=0,
+                **model_kwargs(args.algo, hp, venv.action_space.shape[0]))
+    record: dict[str, Any] = {
+        "algo": args.algo, "env_id": args.env, "action_mode": args.action_mode, "timesteps": args.timesteps,
+        "seed": args.seed, "train_env_seeds": [train_seeds.start, train_seeds.stop - 1],
+        "eval_callback_seeds": [eval_seeds_cb.start, eval_seeds_cb.stop - 1], "n_envs": n_envs,
+        "hyperparameters": hp, "command": " ".join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:])),
+        "env_config": {k: (v if isinstance(v, (int, float, str, bool, type(None), list, tuple)) else repr(v))
+                       for k, v in venv.unwrapped.args.__dict__.items()},
+        "versions": {"rotor_gym": rotor_gym.__version__, "stable_baselines3": stable_baselines3.__version__,
+                     "torch": torch.__version__, "python": platform.python_version()},
+        "torch_threads": args.torch_threads,
+    }
+    (out / "run.json").write_text(json.dumps(record, indent=2))
+    start = time.perf_counter()
+    model.learn(total_timesteps=args.timesteps, callback=callback, progress_bar=not args.no_progress)
+    wall = time.perf_counter() - start
+    model.save(out / "model.zip")
+    record.update({"wall_time_s": wall, "steps_per_s": model.num_timesteps / wall, "num_timesteps": model.num_timesteps})
+    evals = out / "evaluations.npz"
+    if evals.exists():
+        data = np.load(evals)
+        lines = ["timesteps,mean_return,std_return,mean_length"]
+        for t, r, l in zip(data["timesteps"], data["results"], data["ep_lengths"]):
+            lines.append(f"{int(t)},{float(np.mean(r)):.4f},{float(np.std(r)):.4f},{float(np.mean(l)):.1f}")
+        (out / "eval_curve.csv").write_text("\n".join(lines) + "\n")
+        record["final_eval_mean_return"] = float(np.mean(data["results"][-1]))
+    (out / "run.json").write_text(json.dumps(record, indent=2))
+    print(f"trained {args.algo} on {args.env} ({args.action_mode}) for {model.num_timesteps} steps in {wall:.0f} s "
+          f"({model.num_timesteps / wall:.0f} steps/s); run folder {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
