@@ -375,3 +375,16 @@ def test_rgb_array_frames_show_the_orbit():
     assert later.shape == first.shape and not np.array_equal(first, later)
     blue = np.all(later == [40, 90, 220], axis=-1)
     assert blue.sum() > 20       # the orbit trail is drawn
+
+
+def test_privileged_observation_appends_the_model_state():
+    from gymnasium.utils.env_checker import check_env
+
+    plain = gym.make("RotorDrop-v0", **FAST)
+    privileged = gym.make("RotorDrop-v0", privileged_obs=True, **FAST)
+    o_plain, _ = plain.reset(seed=4)
+    o_priv, _ = privileged.reset(seed=4)
+    n = (o_priv.shape[0] - 21) // 2
+    assert o_priv.shape[0] == 21 + 2 * n and n > 20            # Craig-Bampton coordinates and rates
+    np.testing.assert_array_equal(o_priv[:21], o_plain)
+    check_env(privileged.unwrapped)
