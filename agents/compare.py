@@ -208,11 +208,16 @@ def summarise(results: list[EpisodeResult]) -> dict[str, Any]:
 
 
 def groups(scenarios: list[Scenario], results: list[EpisodeResult]) -> dict[str, dict[str, Any]]:
-    by: dict[str, list[EpisodeResult]] = {}
-    for s, r in zip(scenarios, results):
-        for key in (f"speed={s.speed_hz:g}Hz", f"unbalance={s.unbalance_gmm:g}gmm", f"power_loss={s.loss}"):
-            by.setdefault(key, []).append(r)
-    return {k: summarise(v) for k, v in by.items()}
+    """Means per speed, per unbalance and per power-loss length (in that order)."""
+    labels = (lambda s: f"speed={s.speed_hz:g}Hz", lambda s: f"unbalance={s.unbalance_gmm:g}gmm",
+              lambda s: f"power_loss={s.loss}")
+    out: dict[str, dict[str, Any]] = {}
+    for label in labels:
+        by: dict[str, list[EpisodeResult]] = {}
+        for s, r in zip(scenarios, results):
+            by.setdefault(label(s), []).append(r)
+        out.update({k: summarise(v) for k, v in by.items()})
+    return out
 
 
 def markdown_table(policies: dict[str, dict[str, Any]]) -> str:
