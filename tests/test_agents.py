@@ -54,13 +54,14 @@ def test_compare_on_two_scenarios_reports_every_metric_and_is_deterministic(smok
     out1, r1 = run_compare(smoke_run, tmp_path / "a.json")
     out2, r2 = run_compare(smoke_run, tmp_path / "b.json")
     assert r1["scenarios"] == 2
-    assert set(r1["policies"]) == {"lqr", "model"}
+    learned = smoke_run.name            # a policy's name is its run folder's
+    assert set(r1["policies"]) == {"lqr", learned}
     for name, metrics in r1["policies"].items():
         for m in METRICS:
             assert m in metrics, (name, m)
         assert 0.0 <= metrics["success_rate"] <= 1.0
         assert metrics["peak_current_a"] <= 10.0 + 1e-9       # i_max of the paper rotor
-    assert "| lqr |" in out1 and "| model |" in out1 and "success rate" in out1
+    assert "| lqr |" in out1 and f"| {learned} |" in out1 and "success rate" in out1
     # The LQR catches the rotor in both (50 Hz, no unbalance) scenarios.
     assert r1["policies"]["lqr"]["success_rate"] == 1.0
     assert r1["policies"] == r2["policies"] and r1["episodes"] == r2["episodes"]
