@@ -19,7 +19,8 @@ def test_readme_has_two_quick_start_commands():
     blocks = [b.strip() for b in re.findall(r"```bash\n(.*?)```", quick_start, flags=re.S)]
     assert len(blocks) == 2
     assert all("\n" not in b for b in blocks), "each quick-start command is one copy-paste line"
-    assert "rotor-gym modal paper" in blocks[0] and "--plot campbell-paper.png" in blocks[0]
+    # The main job: the shipped learned policy against the LQR baseline (issue 6).
+    assert "agents/compare.py" in blocks[0] and '.[train]' in blocks[0]
     assert "cargo test" in blocks[1] and "python -m pytest" in blocks[1]
 
 
