@@ -388,3 +388,13 @@ def test_privileged_observation_appends_the_model_state():
     assert o_priv.shape[0] == 21 + 2 * n and n > 20            # Craig-Bampton coordinates and rates
     np.testing.assert_array_equal(o_priv[:21], o_plain)
     check_env(privileged.unwrapped)
+
+
+def test_bench_command_reports_env_throughput(capsys):
+    """The benchmark runs (its figures are not asserted: speed is measured, not tested)."""
+    from rotor_gym.cli import main
+
+    assert main(["bench", "--sizes", "2", "--threads", "1", "--repeats", "1", "--min-time", "0.1", "--json"]) == 0
+    rows = __import__("json").loads(capsys.readouterr().out)["env_throughput"]
+    assert [(r["kind"], r["num_envs"], r["threads"]) for r in rows] == [("single", 1, 1), ("vector", 2, 1)]
+    assert all(r["median_steps_per_s"] > 0 for r in rows)
