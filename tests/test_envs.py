@@ -398,3 +398,31 @@ def test_bench_command_reports_env_throughput(capsys):
     rows = __import__("json").loads(capsys.readouterr().out)["env_throughput"]
     assert [(r["kind"], r["num_envs"], r["threads"]) for r in rows] == [("single", 1, 1), ("vector", 2, 1)]
     assert all(r["median_steps_per_s"] > 0 for r in rows)
+
+
+def test_a_diverging_env_leaves_the_rest_of_the_batch_untouched():
+    """Env 1 is reset at an absurd but valid speed (1e6 Hz) and diverges; envs 0 and 2 follow
+    exactly the trajectories they have in a batch where env 1 is sane; env 1 ends with
+    `diverged`, a finite observation and the penalty, then autoresets."""
+    seeds = [40, 41, 42]
+    runs = {}
+    for label, speed in (("diverging", 1e6), ("sane", 100.0)):
+        venv = gym.make_vec("RotorDrop-v0", num_envs=3, **FAST)
+        venv.reset(seed=seeds)
+        obs, info = venv.reset(seed=seeds, options={"reset_mask": np.array([False, True, False]), "speed_hz": speed,
+                                                    "power_loss_s": 0.05})
+        assert info["diverged"].tolist() == [False, label == "diverging", False]   # diverged during the drop in reset
+        out = [obs]
+        flags = []
+        for a in random_actions(6, n_envs=3):
+            obs, reward, terminated, truncated, info = venv.step(a)
+            assert np.isfinite(obs).all() and np.isfinite(reward).all()
+            out.append(obs)
+            flags.append((terminated[1], bool(info["diverged"][1]), reward[1], bool(info["autoreset"][1])))
+        runs[label] = (np.array(out), flags)
+    diverging, sane = runs["diverging"][0], runs["sane"][0]
+    np.testing.assert_array_equal(diverging[:, [0, 2]], sane[:, [0, 2]])
+    first = runs["diverging"][1][0]
+    assert first[0] and first[1] and first[2] == -100.0          # terminated, diverged, penalty
+    assert runs["diverging"][1][1][3]                             # next step: autoreset
+    assert not any(f[1] for f in runs["sane"][1])
