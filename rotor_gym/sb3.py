@@ -116,8 +116,10 @@ class RotorVecEnv(VecEnv):
 
     def __getstate__(self) -> dict[str, Any]:
         return {"env_id": self.env_id, "num_envs": self.num_envs, "max_episode_steps": self.max_episode_steps,
-                "seed": self._first_seed, "kwargs": self._kwargs}
+                "seed": self._first_seed, "kwargs": self._kwargs, "snapshot": self._batch.snapshot(), "started": self._started}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["env_id"], state["num_envs"], seed=state["seed"], max_episode_steps=state["max_episode_steps"],
                       **state["kwargs"])
+        self._batch.restore(state["snapshot"])
+        self._started = state["started"]

@@ -171,9 +171,31 @@ def test_pickle_round_trip_keeps_the_configuration():
     assert clone.args == env.args
     actions = random_actions(10)
     np.testing.assert_array_equal(rollout(env, 3, actions)[0], rollout(clone, 3, actions)[0])
-    venv = gym.make_vec("RotorDrop-v0", num_envs=2, **FAST)
-    vclone = pickle.loads(pickle.dumps(venv))
-    np.testing.assert_array_equal(venv.reset(seed=1)[0], vclone.reset(seed=1)[0])
+
+
+@pytest.mark.parametrize("kind", ["single", "vector"])
+def test_pickle_mid_episode_continues_bitwise(kind):
+    """Pickled mid-episode (sensor noise on, so the random streams matter too), the copy and
+    the original continue identically, through the next autoreset for the vector env."""
+    if kind == "single":
+        env = gym.make("RotorDrop-v0", **FAST).unwrapped
+        env.reset(seed=12)
+        step = lambda e, a: e.step(a[0])[:2]           # noqa: E731
+    else:
+        env = gym.make_vec("RotorDrop-v0", num_envs=3, max_episode_steps=8, **FAST)
+        env.reset(seed=12)
+        step = lambda e, a: e.step(a)[:2]              # noqa: E731
+    actions = random_actions(20, n_envs=3)
+    for a in actions[:5]:
+        step(env, a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in actions[5:]:
+        o1, r1 = step(env, a)
+        o2, r2 = step(clone, a)
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+    # A reset without a seed continues the same random stream in both.
+    np.testing.assert_array_equal(env.reset()[0], clone.reset()[0])
 
 
 @pytest.mark.parametrize("start_method", ["fork", "spawn"])

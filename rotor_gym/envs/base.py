@@ -90,13 +90,17 @@ class RotorEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         return self._renderer.frame()
 
-    # --- pickling: the configuration travels, the episode restarts -----------------------
+    # --- pickling: configuration plus the running episode (state, random streams) --------
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"render_mode": self.render_mode, "kwargs": self._kwargs}
+        return {"render_mode": self.render_mode, "kwargs": self._kwargs, "snapshot": self._batch.snapshot(),
+                "seeded": self._seeded, "np_random": self._np_random}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(render_mode=state["render_mode"], **state["kwargs"])
+        self._batch.restore(state["snapshot"])
+        self._seeded = state["seeded"]
+        self._np_random = state["np_random"]
 
     def config(self) -> dict[str, Any]:
         """The full argument set (user units), e.g. for run records."""

@@ -96,8 +96,12 @@ class RotorVectorEnv(VectorEnv):
 
     def __getstate__(self) -> dict[str, Any]:
         return {"num_envs": self.num_envs, "max_episode_steps": self.max_episode_steps, "render_mode": self.render_mode,
-                "kwargs": self._kwargs}
+                "kwargs": self._kwargs, "snapshot": self._batch.snapshot(), "seeded": self._seeded,
+                "np_random": self._np_random}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(num_envs=state["num_envs"], max_episode_steps=state["max_episode_steps"],
                       render_mode=state["render_mode"], **state["kwargs"])
+        self._batch.restore(state["snapshot"])
+        self._seeded = state["seeded"]
+        self._np_random = state["np_random"]

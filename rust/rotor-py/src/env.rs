@@ -205,6 +205,17 @@ impl PyEnvBatch {
         self.lock().env(0).max_current().to_vec()
     }
 
+    /// The batch's running state (JSON text as bytes) for mid-episode pickling.
+    fn snapshot<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
+        pyo3::types::PyBytes::new(py, self.lock().snapshot_json().as_bytes())
+    }
+
+    /// Restores `snapshot()` of a batch with the same configuration and size.
+    fn restore(&self, snapshot: &[u8]) -> PyResult<()> {
+        let text = std::str::from_utf8(snapshot).map_err(|e| PyValueError::new_err(format!("snapshot: expected UTF-8 JSON bytes, got {e}")))?;
+        self.lock().restore_json(text).map_err(to_py)
+    }
+
     /// Resets the envs where `mask` is true (all if None), reseeding env i with seeds[i] if
     /// given. Returns (obs, info).
     #[pyo3(signature = (seeds = None, mask = None, options = None))]

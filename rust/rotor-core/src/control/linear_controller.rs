@@ -88,4 +88,13 @@ impl LinearController {
     pub fn state(&self) -> &DVector<f64> {
         &self.state
     }
+
+    /// Sets the state (e.g. from a snapshot); it must have the controller's dimension.
+    pub fn set_state(&mut self, x: &[f64]) -> Result<(), RotorError> {
+        if x.len() != self.state.len() {
+            return Err(RotorError::InvalidArgument { name: "controller state", expected: format!("{} values", self.state.len()), got: format!("{}", x.len()) });
+        }
+        self.state.copy_from_slice(x);
+        Ok(())
+    }
 }

@@ -6,7 +6,7 @@
 //! seed and actions: results are identical for any batch size and thread count.
 
 use super::config::EnvConfig;
-use super::episode::{Episode, EpisodeParams, ResetOptions, StepRecord};
+use super::episode::{Episode, EpisodeParams, EpisodeSnapshot, ResetOptions, StepRecord};
 use super::pool::pool;
 use crate::control::LinearController;
 use crate::error::RotorError;
@@ -30,7 +30,7 @@ pub enum Autoreset {
 /// What a step reports for one env: the step's record and the episode's values. For an env
 /// whose episode ended in a SAME_STEP batch step, this describes the terminal step (the
 /// observation already belongs to the next episode).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnvInfo {
     pub record: StepRecord,
     pub params: EpisodeParams,
@@ -51,6 +51,17 @@ impl EnvInfo {
         self.currents.clear();
         self.currents.extend_from_slice(env.simulation().currents());
     }
+}
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct SlotSnapshot {
+    env: EpisodeSnapshot,
+    info: EnvInfo,
+    pending_reset: bool,
+    truncated: bool,
+    was_reset: bool,
+    has_final: bool,
+    final_obs: Vec<f32>,
 }
 
 #[derive(Debug, Clone)]
@@ -204,6 +215,38 @@ impl Batch {
         } else {
             let slots = &mut self.slots;
             pool().install(|| slots.par_iter_mut().zip(actions.par_chunks(m)).for_each(|(slot, a)| slot.step(a, mode, max_steps)));
+        }
+        Ok(())
+    }
+
+    /// The batch's running state as JSON (mid-episode pickling; floats round-trip exactly).
+    pub fn snapshot_json(&self) -> String {
+        let slots: Vec<SlotSnapshot> = self.slots.iter().map(|s| SlotSnapshot {
+            env: s.env.snapshot(),
+            info: s.info.clone(),
+            pending_reset: s.pending_reset,
+            truncated: s.truncated,
+            was_reset: s.was_reset,
+            has_final: s.has_final,
+            final_obs: s.final_obs.clone(),
+        }).collect();
+        serde_json::to_string(&slots).expect("snapshots serialise")
+    }
+
+    /// Restores [`Batch::snapshot_json`] of a batch with the same configuration and size.
+    pub fn restore_json(&mut self, json: &str) -> Result<(), RotorError> {
+        let slots: Vec<SlotSnapshot> = serde_json::from_str(json).map_err(|e| RotorError::InvalidArgument { name: "snapshot", expected: "a batch snapshot".into(), got: e.to_string() })?;
+        if slots.len() != self.slots.len() {
+            return Err(RotorError::InvalidArgument { name: "snapshot", expected: format!("{} envs", self.slots.len()), got: format!("{}", slots.len()) });
+        }
+        for (slot, s) in self.slots.iter_mut().zip(slots) {
+            slot.env.restore(s.env)?;
+            slot.info = s.info;
+            slot.pending_reset = s.pending_reset;
+            slot.truncated = s.truncated;
+            slot.was_reset = s.was_reset;
+            slot.has_final = s.has_final;
+            slot.final_obs = s.final_obs;
         }
         Ok(())
     }

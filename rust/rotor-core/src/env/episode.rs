@@ -29,7 +29,7 @@ use super::reward::{reward_terms, RewardTerms};
 use crate::control::LinearController;
 use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
-use crate::sim::Simulation;
+use crate::sim::{SimSnapshot, Simulation};
 use nalgebra::DVector;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -60,7 +60,7 @@ impl ResetOptions {
 }
 
 /// The values drawn for one episode.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeParams {
     /// Spin speed (rad/s).
     pub spin: f64,
@@ -79,7 +79,7 @@ fn uniform(rng: &mut ChaCha8Rng, r: Range) -> f64 {
 }
 
 /// What one step (or reset) produced, besides the observation.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct StepRecord {
     pub reward: f64,
     pub terms: RewardTerms,
@@ -101,6 +101,28 @@ pub struct StepRecord {
     /// Time since power returned (s; 0 while off).
     pub time_since_power: f64,
     pub is_success: bool,
+}
+
+/// Everything of an [`Episode`] that changes while it runs (mid-episode pickling): restored
+/// into an episode of the same configuration, it continues bitwise as the original.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeSnapshot {
+    sim: SimSnapshot,
+    baseline: Vec<f64>,
+    rng: ChaCha8Rng,
+    params: EpisodeParams,
+    power_on: bool,
+    power_off_left: u64,
+    steps_since_power: u64,
+    sensors: Vec<f64>,
+    previous: Vec<f64>,
+    command: Vec<f64>,
+    elapsed: u64,
+    levitated_steps: u64,
+    impacts_before_power: Vec<u32>,
+    diverged: bool,
+    obs: Vec<f32>,
+    record: StepRecord,
 }
 
 /// One environment.
@@ -317,6 +339,52 @@ impl Episode {
         }
         self.fill_record(powered);
         self.write_obs();
+    }
+
+    pub fn snapshot(&self) -> EpisodeSnapshot {
+        EpisodeSnapshot {
+            sim: self.sim.snapshot(),
+            baseline: self.baseline.state().iter().copied().collect(),
+            rng: self.rng.clone(),
+            params: self.params,
+            power_on: self.power_on,
+            power_off_left: self.power_off_left,
+            steps_since_power: self.steps_since_power,
+            sensors: self.sensors.clone(),
+            previous: self.previous.clone(),
+            command: self.command.clone(),
+            elapsed: self.elapsed,
+            levitated_steps: self.levitated_steps,
+            impacts_before_power: self.impacts_before_power.clone(),
+            diverged: self.diverged,
+            obs: self.obs.clone(),
+            record: self.record.clone(),
+        }
+    }
+
+    /// Restores a snapshot of an episode with the same configuration and rotor.
+    pub fn restore(&mut self, s: EpisodeSnapshot) -> Result<(), RotorError> {
+        let bad = |what: &str| RotorError::InvalidArgument { name: "snapshot", expected: format!("a snapshot of this environment ({what})"), got: "a different one".into() };
+        if s.obs.len() != self.obs.len() || s.sensors.len() != self.sensors.len() || s.impacts_before_power.len() != self.impacts_before_power.len() {
+            return Err(bad("observation and sensor sizes"));
+        }
+        self.sim.restore(s.sim)?;
+        self.baseline.set_state(&s.baseline)?;
+        self.rng = s.rng;
+        self.params = s.params;
+        self.power_on = s.power_on;
+        self.power_off_left = s.power_off_left;
+        self.steps_since_power = s.steps_since_power;
+        self.sensors = s.sensors;
+        self.previous = s.previous;
+        self.command = s.command;
+        self.elapsed = s.elapsed;
+        self.levitated_steps = s.levitated_steps;
+        self.impacts_before_power = s.impacts_before_power;
+        self.diverged = s.diverged;
+        self.obs = s.obs;
+        self.record = s.record;
+        Ok(())
     }
 
     /// Flags the episode diverged (e.g. a failed autoreset): its next step ends it.

@@ -19,7 +19,7 @@ use super::config::RewardWeights;
 /// Impact reference force F_ref (N).
 pub const FORCE_REFERENCE: f64 = 10e3;
 
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RewardTerms {
     pub displacement: f64,
     pub force: f64,

@@ -28,7 +28,7 @@ pub enum AmbForceModel {
 }
 
 /// State of the AMB system.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum FaultMode {
     /// Amplifiers powered, controller running.
     #[default]

@@ -58,7 +58,7 @@ struct StepMatrices {
 }
 
 /// State (q, v, a) plus the HHT memory term D v + K q − f of the last step.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HhtState {
     pub q: DVector<f64>,
     pub v: DVector<f64>,

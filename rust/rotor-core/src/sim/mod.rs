@@ -14,4 +14,4 @@ pub mod structure;
 pub use linear_model::LinearModel;
 pub use options::{ModelKind, SimOptions};
 pub use recording::Recording;
-pub use simulation::{SimError, Simulation, TdbStats};
+pub use simulation::{SimError, SimSnapshot, Simulation, TdbStats};

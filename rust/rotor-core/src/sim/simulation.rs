@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 /// Running statistics of one TDB since the last [`Simulation::reset_stats`].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TdbStats {
     /// Largest force magnitude (N).
     pub peak_force: f64,
@@ -102,6 +102,24 @@ pub enum SimError {
     Diverged(String),
     /// A caller error detected while stepping (e.g. a controller of the wrong dimensions).
     Invalid(String),
+}
+
+/// The time-varying part of a [`Simulation`] (everything a restart changes or a step
+/// advances); the model itself is rebuilt from the rotor and options. Restoring a snapshot into
+/// a simulation of the same rotor and options continues bitwise as the original would.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimSnapshot {
+    state: HhtState,
+    time: f64,
+    currents: Vec<f64>,
+    fault: FaultMode,
+    stats: Vec<TdbStats>,
+    rng: ChaCha8Rng,
+    level: u32,
+    steps: u64,
+    diverged: Option<String>,
+    spin: f64,
+    unbalance: Option<Unbalance>,
 }
 
 /// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
@@ -308,6 +326,49 @@ impl Simulation {
         self.diverged = None;
         let n = self.structure.n();
         self.set_state(DVector::zeros(n), DVector::zeros(n));
+        Ok(())
+    }
+
+    pub fn snapshot(&self) -> SimSnapshot {
+        SimSnapshot {
+            state: self.state.clone(),
+            time: self.time,
+            currents: self.currents.clone(),
+            fault: self.fault,
+            stats: self.stats.clone(),
+            rng: self.rng.clone(),
+            level: self.level,
+            steps: self.steps,
+            diverged: self.diverged.clone(),
+            spin: self.options.spin,
+            unbalance: self.rotor.unbalance,
+        }
+    }
+
+    /// Restores a [`SimSnapshot`] taken from a simulation of the same rotor and options.
+    pub fn restore(&mut self, s: SimSnapshot) -> Result<(), RotorError> {
+        let n = self.structure.n();
+        if s.state.q.len() != n || s.currents.len() != self.currents.len() || s.stats.len() != self.stats.len()
+            || (s.unbalance.is_some() && self.local.unbalance.is_none())
+        {
+            return Err(RotorError::InvalidArgument { name: "snapshot", expected: format!("a snapshot of this model ({n} coordinates)"), got: format!("{} coordinates", s.state.q.len()) });
+        }
+        self.options.spin = s.spin;
+        self.structure.set_spin(s.spin);
+        self.hht.set_damping(self.structure.damping.clone());
+        self.rotor.unbalance = s.unbalance;
+        self.fault = s.fault;
+        let k = Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, s.fault);
+        self.hht.set_stiffness(k);
+        self.state = s.state;
+        self.time = s.time;
+        self.currents = s.currents;
+        self.stats = s.stats;
+        self.rng = s.rng;
+        self.level = s.level;
+        self.steps = s.steps;
+        self.diverged = s.diverged;
+        self.refresh_tdb_forces();
         Ok(())
     }
 
