@@ -443,7 +443,7 @@ impl Episode {
     fn fill_record(&mut self, powered: bool) {
         let c = self.clearance;
         let tol = self.config.levitated_tolerance * c;
-        let local = self.sim.local_dofs().clone();
+        let tdb0 = self.sim.local_dofs().tdb;
         let u = self.sim.local_displacements();
         let stats = self.sim.tdb_stats();
         let r = &mut self.record;
@@ -451,8 +451,8 @@ impl Episode {
         for (k, s) in stats.iter().enumerate() {
             r.peak_forces[k] = s.window_peak;
             contact |= s.window_peak > 0.0;
-            r.tdb_x[k] = u[local.tdb + 2 * k];
-            r.tdb_y[k] = u[local.tdb + 2 * k + 1];
+            r.tdb_x[k] = u[tdb0 + 2 * k];
+            r.tdb_y[k] = u[tdb0 + 2 * k + 1];
             r.impacts_after_power[k] = if self.power_on { s.impacts } else { 0 };
             r.impacts[k] = self.impacts_before_power[k] + s.impacts;
         }
