@@ -103,38 +103,13 @@ pub struct StepRecord {
     pub is_success: bool,
 }
 
-/// Everything of an [`Episode`] that changes while it runs (mid-episode pickling): restored
-/// into an episode of the same configuration, it continues bitwise as the original.
+/// Everything of an [`Episode`] that changes while it runs besides the simulation and the
+/// controller state: one struct, so that a snapshot (mid-episode pickling) is this plus their
+/// snapshots.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct EpisodeSnapshot {
-    sim: SimSnapshot,
-    baseline: Vec<f64>,
+struct RunState {
     rng: ChaCha8Rng,
     params: EpisodeParams,
-    power_on: bool,
-    power_off_left: u64,
-    steps_since_power: u64,
-    sensors: Vec<f64>,
-    previous: Vec<f64>,
-    command: Vec<f64>,
-    elapsed: u64,
-    levitated_steps: u64,
-    impacts_before_power: Vec<u32>,
-    diverged: bool,
-    obs: Vec<f32>,
-    record: StepRecord,
-}
-
-/// One environment.
-#[derive(Debug, Clone)]
-pub struct Episode {
-    config: Arc<EnvConfig>,
-    sim: Simulation,
-    baseline: LinearController,
-    rng: ChaCha8Rng,
-    params: EpisodeParams,
-    max_current: Vec<f64>,
-    clearance: f64,
     power_on: bool,
     /// Control periods until power returns (while off).
     power_off_left: u64,
@@ -148,6 +123,26 @@ pub struct Episode {
     diverged: bool,
     obs: Vec<f32>,
     record: StepRecord,
+}
+
+/// An [`Episode`]'s running state (mid-episode pickling): restored into an episode of the same
+/// configuration, it continues bitwise as the original.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeSnapshot {
+    sim: SimSnapshot,
+    baseline: Vec<f64>,
+    run: RunState,
+}
+
+/// One environment.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    config: Arc<EnvConfig>,
+    sim: Simulation,
+    baseline: LinearController,
+    max_current: Vec<f64>,
+    clearance: f64,
+    run: RunState,
 }
 
 impl Episode {
@@ -171,22 +166,24 @@ impl Episode {
         let n_tdb = rotor.tdbs.len();
         let dim = observation::obs_dim(p, sim.structure().n(), config.privileged);
         Ok(Self {
-            rng: ChaCha8Rng::seed_from_u64(0),
-            params: EpisodeParams::default(),
+            run: RunState {
+                rng: ChaCha8Rng::seed_from_u64(0),
+                params: EpisodeParams::default(),
+                power_on: true,
+                power_off_left: 0,
+                steps_since_power: 0,
+                sensors: vec![0.0; p],
+                previous: vec![0.0; p],
+                command: vec![0.0; p],
+                elapsed: 0,
+                levitated_steps: 0,
+                impacts_before_power: vec![0; n_tdb],
+                diverged: false,
+                obs: vec![0.0; dim],
+                record: StepRecord { peak_forces: vec![0.0; n_tdb], tdb_x: vec![0.0; n_tdb], tdb_y: vec![0.0; n_tdb], impacts: vec![0; n_tdb], impacts_after_power: vec![0; n_tdb], ..Default::default() },
+            },
             max_current,
             clearance,
-            power_on: true,
-            power_off_left: 0,
-            steps_since_power: 0,
-            sensors: vec![0.0; p],
-            previous: vec![0.0; p],
-            command: vec![0.0; p],
-            elapsed: 0,
-            levitated_steps: 0,
-            impacts_before_power: vec![0; n_tdb],
-            diverged: false,
-            obs: vec![0.0; dim],
-            record: StepRecord { peak_forces: vec![0.0; n_tdb], tdb_x: vec![0.0; n_tdb], tdb_y: vec![0.0; n_tdb], impacts: vec![0; n_tdb], impacts_after_power: vec![0; n_tdb], ..Default::default() },
             config,
             sim,
             baseline,
@@ -194,15 +191,15 @@ impl Episode {
     }
 
     pub fn obs(&self) -> &[f32] {
-        &self.obs
+        &self.run.obs
     }
 
     pub fn record(&self) -> &StepRecord {
-        &self.record
+        &self.run.record
     }
 
     pub fn params(&self) -> &EpisodeParams {
-        &self.params
+        &self.run.params
     }
 
     pub fn config(&self) -> &EnvConfig {
@@ -215,7 +212,7 @@ impl Episode {
 
     /// Steps since the episode's first observation.
     pub fn elapsed(&self) -> u64 {
-        self.elapsed
+        self.run.elapsed
     }
 
     pub fn max_current(&self) -> &[f64] {
@@ -232,10 +229,10 @@ impl Episode {
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), RotorError> {
         let scenario = options.apply(&self.config.scenario)?;
         if let Some(s) = seed {
-            self.rng = ChaCha8Rng::seed_from_u64(s);
+            self.run.rng = ChaCha8Rng::seed_from_u64(s);
         }
-        let rng = &mut self.rng;
-        self.params = EpisodeParams {
+        let rng = &mut self.run.rng;
+        self.run.params = EpisodeParams {
             spin: uniform(rng, scenario.speed),
             unbalance: uniform(rng, scenario.unbalance),
             phase: uniform(rng, scenario.phase),
@@ -243,11 +240,11 @@ impl Episode {
             fault: scenario.fault,
         };
         let noise_seed = rng.next_u64();
-        self.sim.restart(self.params.spin, Some((self.params.unbalance, self.params.phase)), noise_seed)?;
+        self.sim.restart(self.run.params.spin, Some((self.run.params.unbalance, self.run.params.phase)), noise_seed)?;
         self.baseline.reset();
-        self.diverged = false;
-        self.elapsed = 0;
-        self.levitated_steps = 0;
+        self.run.diverged = false;
+        self.run.elapsed = 0;
+        self.run.levitated_steps = 0;
         match self.config.task {
             Task::Levitate => {
                 self.sim.rest_on_tdbs()?;
@@ -259,81 +256,81 @@ impl Episode {
                 self.sim.levitate_static()?;
                 self.read_sensors_fresh();
                 for _ in 0..self.config.periods(self.config.settle_time) {
-                    let y = DVector::from_column_slice(&self.sensors);
+                    let y = DVector::from_column_slice(&self.run.sensors);
                     let u = self.baseline.output(&y);
-                    self.command.copy_from_slice(u.as_slice());
+                    self.run.command.copy_from_slice(u.as_slice());
                     if !self.advance_command() {
                         break;
                     }
                     self.update_baseline(&y);
                 }
-                self.sim.set_fault(self.params.fault);
-                self.power_on = false;
-                self.power_off_left = self.config.periods(self.params.power_loss);
+                self.sim.set_fault(self.run.params.fault);
+                self.run.power_on = false;
+                self.run.power_off_left = self.config.periods(self.run.params.power_loss);
                 if self.config.power_loss_in_reset {
-                    while self.power_off_left > 0 && !self.diverged {
-                        self.command.fill(0.0);
+                    while self.run.power_off_left > 0 && !self.run.diverged {
+                        self.run.command.fill(0.0);
                         self.advance_command();
-                        self.power_off_left -= 1;
+                        self.run.power_off_left -= 1;
                     }
                 }
-                if self.power_off_left == 0 {
+                if self.run.power_off_left == 0 {
                     self.power_returns();
                 }
             }
         }
-        self.impacts_before_power.fill(0);
+        self.run.impacts_before_power.fill(0);
         self.sim.reset_stats();
         self.sim.reset_window();
         self.fill_record(false);
-        self.record.reward = 0.0;
-        self.record.terms = RewardTerms::default();
-        self.record.terminated = false;
+        self.run.record.reward = 0.0;
+        self.run.record.terms = RewardTerms::default();
+        self.run.record.terminated = false;
         self.write_obs();
         Ok(())
     }
 
     /// One control period under `action` (length 2 n_amb, clipped to [−1, 1]; NaN counts as 0).
     pub fn step(&mut self, action: &[f64]) {
-        if self.diverged {
+        if self.run.diverged {
             // Diverged in the reset phases (or stepped on after the end): end with the penalty.
-            self.record.terms = RewardTerms { termination: -self.config.reward.termination_penalty, ..Default::default() };
-            self.record.reward = self.record.terms.total();
-            self.record.terminated = true;
-            self.record.diverged = true;
+            self.run.record.terms = RewardTerms { termination: -self.config.reward.termination_penalty, ..Default::default() };
+            self.run.record.reward = self.run.record.terms.total();
+            self.run.record.terminated = true;
+            self.run.record.diverged = true;
             return;
         }
-        let powered = self.power_on;
-        let y = DVector::from_column_slice(&self.sensors);
+        let powered = self.run.power_on;
+        let y = DVector::from_column_slice(&self.run.sensors);
         if powered {
             let scale = match self.config.action_mode {
                 ActionMode::Direct => 1.0,
                 ActionMode::Residual => self.config.residual_scale,
             };
-            for (k, c) in self.command.iter_mut().enumerate() {
+            for (k, c) in self.run.command.iter_mut().enumerate() {
                 let a = action.get(k).copied().unwrap_or(0.0);
                 let a = if a.is_nan() { 0.0 } else { a.clamp(-1.0, 1.0) };
                 *c = a * scale * self.max_current[k];
             }
             if self.config.action_mode == ActionMode::Residual {
                 let u = self.baseline.output(&y);
-                for (c, b) in self.command.iter_mut().zip(u.iter()) {
+                for (c, b) in self.run.command.iter_mut().zip(u.iter()) {
                     *c += b;
                 }
             }
         } else {
-            self.command.fill(0.0);
+            self.run.command.fill(0.0);
         }
         let ok = self.advance_command();
         if ok && powered && self.config.action_mode == ActionMode::Residual {
             self.update_baseline(&y);
         }
-        self.elapsed += 1;
+        self.run.elapsed += 1;
         if powered {
-            self.steps_since_power += 1;
+            self.run.steps_since_power += 1;
         } else {
-            self.power_off_left = self.power_off_left.saturating_sub(1);
-            if self.power_off_left == 0 {
+            self.run.power_off_left = self.run.power_off_left.saturating_sub(1);
+            if self.run.power_off_left == 0 {
                 self.power_returns();
             }
         }
@@ -342,95 +339,65 @@ impl Episode {
     }
 
     pub fn snapshot(&self) -> EpisodeSnapshot {
-        EpisodeSnapshot {
-            sim: self.sim.snapshot(),
-            baseline: self.baseline.state().iter().copied().collect(),
-            rng: self.rng.clone(),
-            params: self.params,
-            power_on: self.power_on,
-            power_off_left: self.power_off_left,
-            steps_since_power: self.steps_since_power,
-            sensors: self.sensors.clone(),
-            previous: self.previous.clone(),
-            command: self.command.clone(),
-            elapsed: self.elapsed,
-            levitated_steps: self.levitated_steps,
-            impacts_before_power: self.impacts_before_power.clone(),
-            diverged: self.diverged,
-            obs: self.obs.clone(),
-            record: self.record.clone(),
-        }
+        EpisodeSnapshot { sim: self.sim.snapshot(), baseline: self.baseline.state().iter().copied().collect(), run: self.run.clone() }
     }
 
     /// Restores a snapshot of an episode with the same configuration and rotor.
     pub fn restore(&mut self, s: EpisodeSnapshot) -> Result<(), RotorError> {
-        let bad = |what: &str| RotorError::InvalidArgument { name: "snapshot", expected: format!("a snapshot of this environment ({what})"), got: "a different one".into() };
-        if s.obs.len() != self.obs.len() || s.sensors.len() != self.sensors.len() || s.impacts_before_power.len() != self.impacts_before_power.len() {
-            return Err(bad("observation and sensor sizes"));
+        let (r, mine) = (&s.run, &self.run);
+        if r.obs.len() != mine.obs.len() || r.sensors.len() != mine.sensors.len() || r.impacts_before_power.len() != mine.impacts_before_power.len() {
+            return Err(RotorError::InvalidArgument { name: "snapshot", expected: "a snapshot of this environment (observation and sensor sizes)".into(), got: "a different one".into() });
         }
         self.sim.restore(s.sim)?;
         self.baseline.set_state(&s.baseline)?;
-        self.rng = s.rng;
-        self.params = s.params;
-        self.power_on = s.power_on;
-        self.power_off_left = s.power_off_left;
-        self.steps_since_power = s.steps_since_power;
-        self.sensors = s.sensors;
-        self.previous = s.previous;
-        self.command = s.command;
-        self.elapsed = s.elapsed;
-        self.levitated_steps = s.levitated_steps;
-        self.impacts_before_power = s.impacts_before_power;
-        self.diverged = s.diverged;
-        self.obs = s.obs;
-        self.record = s.record;
+        self.run = s.run;
         Ok(())
     }
 
     /// Flags the episode diverged (e.g. a failed autoreset): its next step ends it.
     pub fn mark_diverged(&mut self) {
-        self.diverged = true;
+        self.run.diverged = true;
     }
 
     /// Power comes back: fault cleared, baseline restarted, after-power statistics restarted.
     fn power_returns(&mut self) {
         self.sim.set_fault(FaultMode::None);
         self.baseline.reset();
-        self.power_on = true;
-        self.steps_since_power = 0;
-        for (before, s) in self.impacts_before_power.iter_mut().zip(self.sim.tdb_stats()) {
+        self.run.power_on = true;
+        self.run.steps_since_power = 0;
+        for (before, s) in self.run.impacts_before_power.iter_mut().zip(self.sim.tdb_stats()) {
             *before += s.impacts;
         }
         self.sim.reset_stats();
     }
 
     fn read_sensors_fresh(&mut self) {
-        self.sensors = self.sim.sensors();
-        self.previous.copy_from_slice(&self.sensors);
+        self.run.sensors = self.sim.sensors();
+        self.run.previous.copy_from_slice(&self.run.sensors);
     }
 
-    /// One control period holding `self.command` (A): integrate, read the sensors. Returns
+    /// One control period holding `self.run.command` (A): integrate, read the sensors. Returns
     /// false (and flags the episode) on divergence.
     fn advance_command(&mut self) -> bool {
-        if self.diverged {
+        if self.run.diverged {
             return false;
         }
-        if self.sim.set_currents(&self.command).is_err() {
-            self.diverged = true;
+        if self.sim.set_currents(&self.run.command).is_err() {
+            self.run.diverged = true;
             return false;
         }
         self.sim.reset_window();
         if self.sim.step().is_err() {
-            self.diverged = true;
+            self.run.diverged = true;
             return false;
         }
         let y = self.sim.sensors();
         if y.iter().any(|v| !v.is_finite()) {
-            self.diverged = true;
+            self.run.diverged = true;
             return false;
         }
-        self.previous.copy_from_slice(&self.sensors);
-        self.sensors = y;
+        self.run.previous.copy_from_slice(&self.run.sensors);
+        self.run.sensors = y;
         true
     }
 
@@ -446,27 +413,27 @@ impl Episode {
         let tdb0 = self.sim.local_dofs().tdb;
         let u = self.sim.local_displacements();
         let stats = self.sim.tdb_stats();
-        let r = &mut self.record;
+        let r = &mut self.run.record;
         let mut contact = false;
         for (k, s) in stats.iter().enumerate() {
             r.peak_forces[k] = s.window_peak;
             contact |= s.window_peak > 0.0;
             r.tdb_x[k] = u[tdb0 + 2 * k];
             r.tdb_y[k] = u[tdb0 + 2 * k + 1];
-            r.impacts_after_power[k] = if self.power_on { s.impacts } else { 0 };
-            r.impacts[k] = self.impacts_before_power[k] + s.impacts;
+            r.impacts_after_power[k] = if self.run.power_on { s.impacts } else { 0 };
+            r.impacts[k] = self.run.impacts_before_power[k] + s.impacts;
         }
-        let centred = self.sensors.chunks(2).all(|xy| xy[0].hypot(xy[1]) < tol);
-        r.levitated = powered && !self.diverged && !contact && centred;
-        self.levitated_steps = if r.levitated { self.levitated_steps + 1 } else { 0 };
-        r.levitated_time = self.levitated_steps as f64 * self.config.control_period;
+        let centred = self.run.sensors.chunks(2).all(|xy| xy[0].hypot(xy[1]) < tol);
+        r.levitated = powered && !self.run.diverged && !contact && centred;
+        self.run.levitated_steps = if r.levitated { self.run.levitated_steps + 1 } else { 0 };
+        r.levitated_time = self.run.levitated_steps as f64 * self.config.control_period;
         r.is_success = r.levitated && r.levitated_time + 1e-12 >= self.config.success_hold_time;
-        r.power_on = self.power_on;
-        r.diverged = self.diverged;
-        r.time_since_power = if self.power_on { self.steps_since_power as f64 * self.config.control_period } else { 0.0 };
-        r.terms = reward_terms(&self.config.reward, &self.sensors, c, &r.peak_forces, self.sim.currents(), &self.max_current, r.levitated);
+        r.power_on = self.run.power_on;
+        r.diverged = self.run.diverged;
+        r.time_since_power = if self.run.power_on { self.run.steps_since_power as f64 * self.config.control_period } else { 0.0 };
+        r.terms = reward_terms(&self.config.reward, &self.run.sensors, c, &r.peak_forces, self.sim.currents(), &self.max_current, r.levitated);
         let over_limit = r.peak_forces.iter().any(|&f| f > self.config.force_limit);
-        r.terminated = self.diverged || over_limit;
+        r.terminated = self.run.diverged || over_limit;
         if r.terminated {
             r.terms.termination = -self.config.reward.termination_penalty;
         }
@@ -476,35 +443,35 @@ impl Episode {
             r.reward = r.terms.total();
             r.terminated = true;
             r.diverged = true;
-            self.diverged = true;
+            self.run.diverged = true;
         }
     }
 
     fn write_obs(&mut self) {
         let (q, v) = self.sim.generalised_state();
         let inputs = ObsInputs {
-            sensors: &self.sensors,
-            previous_sensors: &self.previous,
+            sensors: &self.run.sensors,
+            previous_sensors: &self.run.previous,
             currents: self.sim.currents(),
             max_current: &self.max_current,
-            spin: self.params.spin,
-            power_on: self.power_on,
-            time_since_power: self.steps_since_power as f64 * self.config.control_period,
+            spin: self.run.params.spin,
+            power_on: self.run.power_on,
+            time_since_power: self.run.steps_since_power as f64 * self.config.control_period,
             control_period: self.config.control_period,
             clearance: self.clearance,
             state: self.config.privileged.then(|| (q.as_slice(), v.as_slice())),
         };
-        let mut fresh = vec![0.0f32; self.obs.len()];
+        let mut fresh = vec![0.0f32; self.run.obs.len()];
         if observation::write(&inputs, &mut fresh) {
-            self.obs = fresh;
+            self.run.obs = fresh;
         } else {
             // Keep the last finite observation; the episode ends.
-            self.diverged = true;
-            self.record.diverged = true;
-            if !self.record.terminated {
-                self.record.terminated = true;
-                self.record.terms.termination = -self.config.reward.termination_penalty;
-                self.record.reward = self.record.terms.total();
+            self.run.diverged = true;
+            self.run.record.diverged = true;
+            if !self.run.record.terminated {
+                self.run.record.terminated = true;
+                self.run.record.terms.termination = -self.config.reward.termination_penalty;
+                self.run.record.reward = self.run.record.terms.total();
             }
         }
     }
