@@ -221,6 +221,47 @@ impl PySimulation {
         Ok(d)
     }
 
+    /// The model the simulation integrates, in its generalised coordinates q (for independent
+    /// re-implementations such as `rotor_gym.crosscheck`): dict M, K (with the AMB negative
+    /// stiffness of the current fault mode), D (C + Omega G), gravity (generalised load), P
+    /// (local DoFs x generalised: u_local = P q), layout offsets tdb/amb/sensor/unbalance into the
+    /// local DoFs, unbalance_magnitude (kg m) and unbalance_phase (rad), q and v (current state), nonlinear_rows (local rows with state-dependent forces),
+    /// spin (rad/s), time (s), hht_alpha, control_period (s), substeps (reduced model; 0 for full).
+    fn model_data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        self.with(|s| -> PyResult<()> {
+            let st = s.structure();
+            let local = s.local_dofs();
+            d.set_item("M", convert::matrix(py, &st.mass))?;
+            d.set_item("K", convert::matrix(py, s.current_stiffness()))?;
+            d.set_item("D", convert::matrix(py, &st.damping))?;
+            d.set_item("gravity", convert::vector(py, st.gravity.as_slice().to_vec()))?;
+            d.set_item("P", convert::matrix(py, &st.local))?;
+            d.set_item("tdb", local.tdb)?;
+            d.set_item("amb", local.amb)?;
+            d.set_item("sensor", local.sensor)?;
+            d.set_item("unbalance", local.unbalance)?;
+            let u = s.rotor().unbalance;
+            d.set_item("unbalance_magnitude", u.map_or(0.0, |u| u.magnitude))?;
+            d.set_item("unbalance_phase", u.map_or(0.0, |u| u.phase))?;
+            let (q, v) = s.generalised_state();
+            d.set_item("q", convert::vector(py, q.as_slice().to_vec()))?;
+            d.set_item("v", convert::vector(py, v.as_slice().to_vec()))?;
+            d.set_item("nonlinear_rows", s.nonlinear_local_rows().to_vec())?;
+            d.set_item("spin", s.options().spin)?;
+            d.set_item("time", s.time())?;
+            d.set_item("hht_alpha", s.options().hht.alpha)?;
+            d.set_item("control_period", s.options().control_period)?;
+            let substeps = match s.options().model {
+                ModelKind::Reduced { substeps, .. } => substeps,
+                ModelKind::Full { .. } => 0,
+            };
+            d.set_item("substeps", substeps)?;
+            Ok(())
+        })?;
+        Ok(d)
+    }
+
     /// Installs a discrete controller u = C x + D y + u0, x+ = A x + B_y y + B_u (sat(u) - u0)
     /// that `step` then runs every control period (y = sensors, u = currents).
     #[pyo3(signature = (a, b_y, b_u, c, d, u0, x0 = None))]

@@ -610,6 +610,16 @@ impl Simulation {
     pub(crate) fn current_stiffness_matrix(&self) -> &DMatrix<f64> {
         self.hht.stiffness()
     }
+
+    /// Stiffness integrated now: K with the AMB negative stiffness of the current fault mode.
+    pub fn current_stiffness(&self) -> &DMatrix<f64> {
+        self.hht.stiffness()
+    }
+
+    /// Rows of the local DoFs with state-dependent forces (TDBs, and AMBs for bias flux).
+    pub fn nonlinear_local_rows(&self) -> &[usize] {
+        &self.nonlinear_rows
+    }
 }
 
 impl std::fmt::Display for SimError {
