@@ -15,7 +15,7 @@ DoF order per node: ``[x, y, theta_x, theta_y]`` with dx/dz = +theta_y, dy/dz = 
 (ROSS's convention; y vertical, gravity along -y, spin about +z).
 """
 
-from rotor_gym._core import NumericalError, RotorFileError, RotorGymError, SimulationDiverged, __version__
+from rotor_gym._core import InternalError, NumericalError, RotorFileError, RotorGymError, SimulationDiverged, __version__
 from rotor_gym.rotor import CampbellResult, ModalResult, Mode, Rotor, UndampedResult
 from rotor_gym.simulation import DropResult, Simulation, drop
 from rotor_gym.registration import ENV_IDS, register as _register_envs
@@ -28,6 +28,7 @@ __all__ = [
     "ENV_IDS",
     "ModalResult",
     "Mode",
+    "InternalError",
     "NumericalError",
     "Rotor",
     "RotorFileError",

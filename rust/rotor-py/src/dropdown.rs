@@ -1,6 +1,6 @@
 //! Dropdown scenario bindings: one case, or a batch run in parallel with the GIL released.
 
-use crate::errors::to_py;
+use crate::errors::{detached, to_py};
 use crate::rotor::PyRotor;
 use crate::simulation::{matrix_from, options, recording_dict, vector_from};
 use nalgebra::DVector;
@@ -59,6 +59,6 @@ pub fn dropdown_batch<'py>(
         let controller = controller_from(&case.get_item("controller")?.ok_or_else(|| pyo3::exceptions::PyKeyError::new_err("case: missing 'controller'"))?.cast_into::<PyDict>()?)?;
         specs.push((o, controller));
     }
-    let results = py.detach(|| run_dropdowns(&rotor.rotor, &specs, levitation_s, drop_s));
+    let results = detached(py, "dropdown_batch", || run_dropdowns(&rotor.rotor, &specs, levitation_s, drop_s))?;
     results.into_iter().map(|r| report_dict(py, &r.map_err(to_py)?)).collect()
 }

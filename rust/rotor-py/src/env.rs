@@ -2,7 +2,7 @@
 //! The configuration arrives as a dict of SI values prepared by `rotor_gym/envs/config.py`;
 //! values are validated by the core (errors name the field).
 
-use crate::errors::to_py;
+use crate::errors::{detached, to_py, Broken};
 use crate::rotor::PyRotor;
 use crate::simulation::{fault_from, matrix_from, vector_from};
 use nalgebra::DVector;
@@ -92,11 +92,23 @@ fn reset_options_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<ResetOptions> {
 #[pyclass(name = "EnvBatch", module = "rotor_gym._core")]
 pub struct PyEnvBatch {
     batch: Mutex<Batch>,
+    broken: Broken,
 }
 
 impl PyEnvBatch {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Batch> {
-        self.batch.lock().unwrap_or_else(|p| p.into_inner())
+    /// The batch; an error if an earlier internal error (panic) poisoned it.
+    fn lock(&self, py: Python<'_>) -> PyResult<std::sync::MutexGuard<'_, Batch>> {
+        self.broken.check(py, "this environment batch")?;
+        Ok(self.batch.lock().unwrap_or_else(|p| p.into_inner()))
+    }
+
+    /// Runs core work on the batch with the GIL released; a panic raises InternalError and
+    /// marks the batch unusable.
+    fn run<T: Send>(&self, py: Python<'_>, what: &str, f: impl FnOnce(&mut Batch) -> T + Send) -> PyResult<T> {
+        let mut batch = self.lock(py)?;
+        let b: &mut Batch = &mut batch;
+        let r = detached(py, what, || f(b));
+        self.broken.track(py, r)
     }
 }
 
@@ -152,7 +164,7 @@ impl PyEnvBatch {
     /// 'disabled', 'next_step' or 'same_step'.
     #[new]
     #[pyo3(signature = (rotor, config, baseline, num_envs, autoreset, max_episode_steps = None))]
-    fn new(rotor: &PyRotor, config: &Bound<'_, PyDict>, baseline: &Bound<'_, PyDict>, num_envs: usize, autoreset: &str,
+    fn new(py: Python<'_>, rotor: &PyRotor, config: &Bound<'_, PyDict>, baseline: &Bound<'_, PyDict>, num_envs: usize, autoreset: &str,
            max_episode_steps: Option<u64>) -> PyResult<Self> {
         let config = config_from(config)?;
         let autoreset = match autoreset {
@@ -174,46 +186,49 @@ impl PyEnvBatch {
             unbalance: rotor.rotor.unbalance.map(|u| Unbalance { magnitude: 0.0, ..u }),
             ..SimOptions::for_rotor(&rotor.rotor)
         };
-        let template = Simulation::new(&rotor.rotor, options).map_err(to_py)?;
-        let batch = Batch::new(config, &template, &controller, num_envs, autoreset, max_episode_steps).map_err(to_py)?;
-        Ok(Self { batch: Mutex::new(batch) })
+        let batch = detached(py, "building the environment batch", || {
+            let template = Simulation::new(&rotor.rotor, options)?;
+            Batch::new(config, &template, &controller, num_envs, autoreset, max_episode_steps)
+        })?.map_err(to_py)?;
+        Ok(Self { batch: Mutex::new(batch), broken: Broken::default() })
     }
 
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.lock().len()
+    fn num_envs(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.len())
     }
 
     #[getter]
-    fn obs_dim(&self) -> usize {
-        self.lock().obs_dim()
+    fn obs_dim(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.obs_dim())
     }
 
     #[getter]
-    fn n_actions(&self) -> usize {
-        self.lock().n_actions()
+    fn n_actions(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.lock(py)?.n_actions())
     }
 
     /// Smallest TDB clearance (m): the observation's length scale.
     #[getter]
-    fn clearance(&self) -> f64 {
-        self.lock().env(0).clearance()
+    fn clearance(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.lock(py)?.env(0).clearance())
     }
 
     #[getter]
-    fn max_current(&self) -> Vec<f64> {
-        self.lock().env(0).max_current().to_vec()
+    fn max_current(&self, py: Python<'_>) -> PyResult<Vec<f64>> {
+        Ok(self.lock(py)?.env(0).max_current().to_vec())
     }
 
     /// The batch's running state (JSON text as bytes) for mid-episode pickling.
-    fn snapshot<'py>(&self, py: Python<'py>) -> Bound<'py, pyo3::types::PyBytes> {
-        pyo3::types::PyBytes::new(py, self.lock().snapshot_json().as_bytes())
+    fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let text = self.run(py, "snapshot", |b| b.snapshot_json())?;
+        Ok(pyo3::types::PyBytes::new(py, text.as_bytes()))
     }
 
     /// Restores `snapshot()` of a batch with the same configuration and size.
-    fn restore(&self, snapshot: &[u8]) -> PyResult<()> {
+    fn restore(&self, py: Python<'_>, snapshot: &[u8]) -> PyResult<()> {
         let text = std::str::from_utf8(snapshot).map_err(|e| PyValueError::new_err(format!("snapshot: expected UTF-8 JSON bytes, got {e}")))?;
-        self.lock().restore_json(text).map_err(to_py)
+        self.run(py, "restore", |b| b.restore_json(text))?.map_err(to_py)
     }
 
     /// Resets the envs where `mask` is true (all if None), reseeding env i with seeds[i] if
@@ -222,9 +237,8 @@ impl PyEnvBatch {
     fn reset<'py>(&self, py: Python<'py>, seeds: Option<Vec<u64>>, mask: Option<Vec<bool>>, options: Option<&Bound<'py, PyDict>>)
         -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
         let options = reset_options_from(options)?;
-        let mut batch = self.lock();
-        let b: &mut Batch = &mut batch;
-        py.detach(|| b.reset(seeds.as_deref(), mask.as_deref(), &options)).map_err(to_py)?;
+        self.run(py, "reset", |b| b.reset(seeds.as_deref(), mask.as_deref(), &options))?.map_err(to_py)?;
+        let batch = self.lock(py)?;
         Ok((obs_array(py, &batch), info_dict(py, &batch)?))
     }
 
@@ -235,9 +249,8 @@ impl PyEnvBatch {
     fn step<'py>(&self, py: Python<'py>, actions: PyReadonlyArray2<'py, f64>)
         -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyDict>)> {
         let a: Vec<f64> = actions.as_array().iter().copied().collect();
-        let mut batch = self.lock();
-        let b: &mut Batch = &mut batch;
-        py.detach(|| b.step(&a)).map_err(to_py)?;
+        self.run(py, "step", |b| b.step(&a))?.map_err(to_py)?;
+        let batch = self.lock(py)?;
         let n = batch.len();
         let info = info_dict(py, &batch)?;
         let dim = batch.obs_dim();
@@ -251,5 +264,12 @@ impl PyEnvBatch {
         let terminated = per_env(py, n, |i| !batch.was_reset(i) && batch.info(i).record.terminated);
         let truncated = per_env(py, n, |i| batch.truncated(i));
         Ok((obs_array(py, &batch), reward, terminated, truncated, info))
+    }
+
+    /// Test hook for the internal-error path: panics inside the batch's thread pool while the
+    /// batch is locked, exactly where a bug in `step` would. Raises RotorGymError; the batch is
+    /// unusable afterwards.
+    fn _provoke_internal_error(&self, py: Python<'_>) -> PyResult<()> {
+        self.run(py, "step", |b| b.provoke_internal_error())
     }
 }

@@ -2,8 +2,9 @@
 //!
 //! RotorGymError (Exception)
 //! ├── RotorFileError (also ValueError): a rotor file that cannot become a model
-//! └── NumericalError (also ArithmeticError): an analysis that failed numerically
-//!     └── SimulationDiverged: a time integration that diverged
+//! ├── NumericalError (also ArithmeticError): an analysis that failed numerically
+//! │   └── SimulationDiverged: a time integration that diverged
+//! └── InternalError (also RuntimeError): a Rust panic (a bug), caught at the boundary
 
 use pyo3::exceptions::{PyArithmeticError, PyException, PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -35,6 +36,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dict.set_item("__module__", "rotor_gym")?;
     let diverged = py.get_type::<pyo3::types::PyType>().call1(("SimulationDiverged", PyTuple::new(py, [numerical])?, dict))?;
     m.add("SimulationDiverged", diverged)?;
+    let internal = subclass(py, "InternalError", &py.get_type::<pyo3::exceptions::PyRuntimeError>().into_any(),
+        "A Rust panic (a bug in rotor_gym) caught at the Python boundary; the object that raised it is unusable afterwards.")?;
+    m.add("InternalError", internal)?;
     Ok(())
 }
 
@@ -61,4 +65,58 @@ pub fn to_py(err: RotorError) -> PyErr {
         RotorError::UnknownPreset { .. } | RotorError::InvalidArgument { .. } => PyValueError::new_err(err.to_string()),
         RotorError::Numerical { .. } => raise_named(py, "NumericalError", err.to_string()),
     })
+}
+
+/// The message of a caught panic payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic payload".into())
+}
+
+/// `InternalError` for a Rust panic: an internal error (a bug), never an abort.
+pub fn internal_error(py: Python<'_>, what: &str, payload: &(dyn std::any::Any + Send)) -> PyErr {
+    raise_named(py, "InternalError", format!(
+        "internal error in {what}: {} (this is a bug in rotor_gym; please report it with the inputs that caused it)",
+        panic_message(payload)))
+}
+
+/// Runs `f` (core work) with the GIL released and maps a panic — including one raised in a rayon
+/// worker, which rayon re-raises in the calling thread — to [`internal_error`]. Every binding
+/// that calls into the core goes through this or [`guarded`], so no panic reaches Python as
+/// pyo3's `PanicException` (a `BaseException` that `except Exception` does not catch).
+pub fn detached<T: Send>(py: Python<'_>, what: &str, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))).map_err(|p| internal_error(py, what, &*p))
+}
+
+/// [`detached`] without releasing the GIL (for work that needs Python objects).
+pub fn guarded<T>(py: Python<'_>, what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| Err(internal_error(py, what, &*p)))
+}
+
+/// Marks a binding object unusable after an internal error (its state may be half-updated).
+#[derive(Debug, Default)]
+pub struct Broken(std::sync::atomic::AtomicBool);
+
+impl Broken {
+    /// An error if an earlier internal error broke the object (`what` names it).
+    pub fn check(&self, py: Python<'_>, what: &str) -> PyResult<()> {
+        if self.0.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(raise_named(py, "RotorGymError", format!(
+                "{what} is unusable after an earlier internal error (its state may be inconsistent); create a new one")));
+        }
+        Ok(())
+    }
+
+    /// Passes `r` through, remembering an internal error.
+    pub fn track<T>(&self, py: Python<'_>, r: PyResult<T>) -> PyResult<T> {
+        if let Err(e) = &r {
+            if e.get_type(py).name().is_ok_and(|n| n == "InternalError") {
+                self.0.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+        r
+    }
 }

@@ -1,7 +1,7 @@
 //! `Rotor` wrapper: build from TOML, matrices, modal analysis.
 
 use crate::convert;
-use crate::errors::to_py;
+use crate::errors::{detached, to_py};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -67,22 +67,20 @@ impl PyRotor {
     /// Reads a rotor file. Raises FileNotFoundError, RotorFileError.
     #[staticmethod]
     fn from_toml(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
-        let rotor = py.detach(|| rotor_file::load(&path)).map_err(to_py)?;
-        Ok(Self::new(rotor))
+        detached(py, "loading the rotor file", || rotor_file::load(&path).map(Self::new))?.map_err(to_py)
     }
 
     /// Parses rotor-file text; `source` names it in error messages.
     #[staticmethod]
     #[pyo3(signature = (text, source = "<string>"))]
-    fn from_toml_str(text: &str, source: &str) -> PyResult<Self> {
-        let rotor = rotor_file::parse(text, source).map_err(|e| to_py(e.into()))?;
-        Ok(Self::new(rotor))
+    fn from_toml_str(py: Python<'_>, text: &str, source: &str) -> PyResult<Self> {
+        detached(py, "parsing the rotor file", || rotor_file::parse(text, source).map(Self::new))?.map_err(|e| to_py(e.into()))
     }
 
     /// Loads a built-in rotor by name.
     #[staticmethod]
-    fn preset(name: &str) -> PyResult<Self> {
-        Ok(Self::new(presets::load(name).map_err(to_py)?))
+    fn preset(py: Python<'_>, name: &str) -> PyResult<Self> {
+        detached(py, "loading the preset", || presets::load(name).map(Self::new))?.map_err(to_py)
     }
 
     /// Names of the built-in rotors.
@@ -144,7 +142,7 @@ impl PyRotor {
     #[pyo3(signature = (modes = 8, include_supports = true))]
     fn undamped_modal<'py>(&self, py: Python<'py>, modes: usize, include_supports: bool) -> PyResult<Bound<'py, PyDict>> {
         let modes = check_modes(modes)?;
-        let u = py.detach(|| modal::undamped(&self.matrices, include_supports, modes)).map_err(to_py)?;
+        let u = detached(py, "undamped_modal", || modal::undamped(&self.matrices, include_supports, modes))?.map_err(to_py)?;
         let d = PyDict::new(py);
         d.set_item("frequencies_hz", convert::vector(py, u.frequencies_hz))?;
         d.set_item("rigid_body_hz", convert::vector(py, u.rigid_body_hz))?;
@@ -156,7 +154,7 @@ impl PyRotor {
     #[pyo3(signature = (speed_hz = 0.0, modes = 8))]
     fn modal<'py>(&self, py: Python<'py>, speed_hz: f64, modes: usize) -> PyResult<Bound<'py, PyDict>> {
         let (speed, modes) = (check_speed(speed_hz)?, check_modes(modes)?);
-        let r = py.detach(|| modal::damped(&self.matrices, speed, modes)).map_err(to_py)?;
+        let r = detached(py, "modal", || modal::damped(&self.matrices, speed, modes))?.map_err(to_py)?;
         result_dict(py, &r, self.rotor.n_dof())
     }
 
@@ -168,7 +166,7 @@ impl PyRotor {
             return Err(PyValueError::new_err("speeds_hz: expected at least one speed, got an empty list"));
         }
         let speeds = speeds_hz.iter().map(|&s| check_speed(s)).collect::<PyResult<Vec<f64>>>()?;
-        let results = py.detach(|| modal::campbell(&self.matrices, &speeds, modes)).map_err(to_py)?;
+        let results = detached(py, "campbell", || modal::campbell(&self.matrices, &speeds, modes))?.map_err(to_py)?;
         let list = PyList::empty(py);
         for r in &results {
             list.append(result_dict(py, r, self.rotor.n_dof())?)?;

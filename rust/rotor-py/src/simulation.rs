@@ -2,7 +2,7 @@
 //! (floats, strings); the core validates values and the errors are mapped to Python.
 
 use crate::convert;
-use crate::errors::{raise_named, to_py};
+use crate::errors::{detached, guarded, raise_named, to_py, Broken};
 use crate::rotor::PyRotor;
 use nalgebra::{DMatrix, DVector};
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -111,18 +111,30 @@ pub(crate) fn fault_name(f: FaultMode) -> &'static str {
 #[pyclass(name = "Simulation", module = "rotor_gym._core")]
 pub struct PySimulation {
     inner: Mutex<(Simulation, Option<LinearController>)>,
+    broken: Broken,
 }
 
 impl PySimulation {
-    fn with<T>(&self, f: impl FnOnce(&mut Simulation) -> T) -> T {
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        f(&mut guard.0)
+    /// Runs `f` on the simulation, GIL held; a panic becomes RotorGymError and leaves the
+    /// simulation unusable (InternalError, then RotorGymError on every later call).
+    fn with<T>(&self, py: Python<'_>, f: impl FnOnce(&mut Simulation) -> T) -> PyResult<T> {
+        let mut guard = self.lock_inner(py)?;
+        let r = guarded(py, "the simulation", || Ok(f(&mut guard.0)));
+        self.broken.track(py, r)
     }
 
-    fn with_controller<T>(&self, f: impl FnOnce(&mut Simulation, Option<&mut LinearController>) -> T) -> T {
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
+    /// Runs `f` on the simulation and its controller with the GIL released (see `with`).
+    fn detached_with_controller<T: Send>(&self, py: Python<'_>, what: &str,
+                                         f: impl FnOnce(&mut Simulation, Option<&mut LinearController>) -> T + Send) -> PyResult<T> {
+        let mut guard = self.lock_inner(py)?;
         let (sim, controller) = &mut *guard;
-        f(sim, controller.as_mut())
+        let r = detached(py, what, || f(sim, controller.as_mut()));
+        self.broken.track(py, r)
+    }
+
+    fn lock_inner(&self, py: Python<'_>) -> PyResult<std::sync::MutexGuard<'_, (Simulation, Option<LinearController>)>> {
+        self.broken.check(py, "this simulation")?;
+        Ok(self.inner.lock().unwrap_or_else(|p| p.into_inner()))
     }
 }
 
@@ -160,6 +172,7 @@ impl PySimulation {
         phase_deg = 0.0, gravity = 9.80665))]
     #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         rotor: &PyRotor,
         speed_hz: f64,
         model: &str,
@@ -175,43 +188,43 @@ impl PySimulation {
         gravity: f64,
     ) -> PyResult<Self> {
         let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)?;
-        let sim = Simulation::new(&rotor.rotor, o).map_err(to_py)?;
-        Ok(Self { inner: Mutex::new((sim, None)) })
+        let sim = detached(py, "building the simulation", || Simulation::new(&rotor.rotor, o))?.map_err(to_py)?;
+        Ok(Self { inner: Mutex::new((sim, None)), broken: Broken::default() })
     }
 
     /// Levitated at the centre on static currents; returns the currents (A).
     fn levitate_static<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let c = self.with(|s| s.levitate_static()).map_err(to_py)?;
+        let c = self.with(py, |s| s.levitate_static())?.map_err(to_py)?;
         Ok(convert::vector(py, c))
     }
 
     /// At rest on the TDBs, AMBs unpowered (static equilibrium).
-    fn rest_on_tdbs(&self) -> PyResult<()> {
-        self.with(|s| s.rest_on_tdbs()).map_err(to_py)
+    fn rest_on_tdbs(&self, py: Python<'_>) -> PyResult<()> {
+        self.with(py, |s| s.rest_on_tdbs())?.map_err(to_py)
     }
 
     /// Control currents [AMB0 x, AMB0 y, ...] (A), saturated, held until the next call.
-    fn set_currents(&self, currents: Vec<f64>) -> PyResult<()> {
-        self.with(|s| s.set_currents(&currents)).map_err(to_py)
+    fn set_currents(&self, py: Python<'_>, currents: Vec<f64>) -> PyResult<()> {
+        self.with(py, |s| s.set_currents(&currents))?.map_err(to_py)
     }
 
     #[setter]
-    fn set_fault(&self, fault: &str) -> PyResult<()> {
+    fn set_fault(&self, py: Python<'_>, fault: &str) -> PyResult<()> {
         let f = fault_from(fault)?;
-        self.with(|s| s.set_fault(f));
+        self.with(py, |s| s.set_fault(f))?;
         Ok(())
     }
 
     #[getter]
-    fn fault(&self) -> &'static str {
-        self.with(|s| fault_name(s.fault()))
+    fn fault(&self, py: Python<'_>) -> PyResult<&'static str> {
+        self.with(py, |s| fault_name(s.fault()))
     }
 
     /// The linearised plant about the centred rotor with AMBs on, in the simulation's
     /// generalised coordinates: dict M, K (incl. AMB negative stiffness), D (C + Omega G),
     /// B (n x 2 n_amb, currents -> forces), C (2 n_amb x n, coordinates -> sensors).
     fn linear_model<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let lm = self.with(|s| s.linear_model());
+        let lm = self.with(py, |s| s.linear_model())?;
         let d = PyDict::new(py);
         d.set_item("M", convert::matrix(py, &lm.mass))?;
         d.set_item("K", convert::matrix(py, &lm.stiffness))?;
@@ -229,7 +242,7 @@ impl PySimulation {
     /// spin (rad/s), time (s), hht_alpha, control_period (s), substeps (reduced model; 0 for full).
     fn model_data<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        self.with(|s| -> PyResult<()> {
+        self.with(py, |s| -> PyResult<()> {
             let st = s.structure();
             let local = s.local_dofs();
             d.set_item("M", convert::matrix(py, &st.mass))?;
@@ -258,7 +271,7 @@ impl PySimulation {
             };
             d.set_item("substeps", substeps)?;
             Ok(())
-        })?;
+        })??;
         Ok(d)
     }
 
@@ -268,6 +281,7 @@ impl PySimulation {
     #[allow(clippy::too_many_arguments)]
     fn set_controller(
         &self,
+        py: Python<'_>,
         a: PyReadonlyArray2<'_, f64>,
         b_y: PyReadonlyArray2<'_, f64>,
         b_u: PyReadonlyArray2<'_, f64>,
@@ -284,34 +298,31 @@ impl PySimulation {
         };
         let controller = LinearController::new(a, matrix_from("b_y", b_y)?, matrix_from("b_u", b_u)?, matrix_from("c", c)?,
             matrix_from("d", d)?, vector_from("u0", u0)?, x0).map_err(to_py)?;
-        let expected = self.with(|s| s.currents().len());
+        let expected = self.with(py, |s| s.currents().len())?;
         if controller.dimensions() != (expected, expected) {
             return Err(PyValueError::new_err(format!(
                 "controller: expected {expected} sensor inputs and {expected} current outputs, got {:?}", controller.dimensions())));
         }
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        guard.1 = Some(controller);
+        self.lock_inner(py)?.1 = Some(controller);
         Ok(())
     }
 
     /// Removes the controller (currents stay as last commanded).
-    fn clear_controller(&self) {
-        let mut guard = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        guard.1 = None;
+    fn clear_controller(&self, py: Python<'_>) -> PyResult<()> {
+        self.lock_inner(py)?.1 = None;
+        Ok(())
     }
 
     /// Advances `periods` control periods with the GIL released (under the controller, if one
     /// is set). Raises SimulationDiverged.
     #[pyo3(signature = (periods = 1))]
     fn step(&self, py: Python<'_>, periods: usize) -> PyResult<()> {
-        let result = py.detach(|| {
-            self.with_controller(|s, mut c| {
-                (0..periods).try_for_each(|_| match c.as_deref_mut() {
-                    Some(ctrl) => s.step_controlled(ctrl),
-                    None => s.step(),
-                })
+        let result = self.detached_with_controller(py, "Simulation.step", |s, mut c| {
+            (0..periods).try_for_each(|_| match c.as_deref_mut() {
+                Some(ctrl) => s.step_controlled(ctrl),
+                None => s.step(),
             })
-        });
+        })?;
         result.map_err(|e| sim_error(py, e, None))
     }
 
@@ -319,7 +330,7 @@ impl PySimulation {
     /// time_s (N,), sensors_m, currents_a (N, 2 n_amb), tdb_x_m, tdb_y_m, tdb_fx_n, tdb_fy_n,
     /// tdb_penetration_m (N, n_tdb), N = periods + 1. Raises SimulationDiverged.
     fn run<'py>(&self, py: Python<'py>, periods: usize) -> PyResult<Bound<'py, PyDict>> {
-        let (rec, error) = py.detach(|| self.with_controller(|s, c| s.run_recorded(periods, c)));
+        let (rec, error) = self.detached_with_controller(py, "Simulation.run", |s, c| s.run_recorded(periods, c))?;
         if let Some(e) = error {
             return Err(sim_error(py, e, rec.time_s.last().copied()));
         }
@@ -327,37 +338,37 @@ impl PySimulation {
     }
 
     #[getter]
-    fn time(&self) -> f64 {
-        self.with(|s| s.time())
+    fn time(&self, py: Python<'_>) -> PyResult<f64> {
+        self.with(py, |s| s.time())
     }
 
     #[getter]
-    fn steps(&self) -> u64 {
-        self.with(|s| s.steps())
+    fn steps(&self, py: Python<'_>) -> PyResult<u64> {
+        self.with(py, |s| s.steps())
     }
 
     /// Saturated currents held (A).
     #[getter]
-    fn currents<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        convert::vector(py, self.with(|s| s.currents().to_vec()))
+    fn currents<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(convert::vector(py, self.with(py, |s| s.currents().to_vec())?))
     }
 
     /// Sensor signals [S0 x, S0 y, ...] (m), with noise if configured.
-    fn sensors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        convert::vector(py, self.with(|s| s.sensors()))
+    fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(convert::vector(py, self.with(py, |s| s.sensors())?))
     }
 
     /// Physical displacements and velocities of every DoF (m, rad; m/s, rad/s).
-    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
-        let (q, v) = self.with(|s| s.physical_state());
-        (convert::vector(py, q.as_slice().to_vec()), convert::vector(py, v.as_slice().to_vec()))
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let (q, v) = self.with(py, |s| s.physical_state())?;
+        Ok((convert::vector(py, q.as_slice().to_vec()), convert::vector(py, v.as_slice().to_vec())))
     }
 
     /// Force of each TDB on the rotor now: list of dicts (name, fx, fy, normal, contact_normal,
     /// friction, penetration, sliding_velocity), SI units.
     fn tdb_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let (names, forces): (Vec<String>, Vec<_>) =
-            self.with(|s| (s.rotor().tdbs.iter().map(|t| t.name.clone()).collect(), s.tdb_forces().to_vec()));
+            self.with(py, |s| (s.rotor().tdbs.iter().map(|t| t.name.clone()).collect(), s.tdb_forces().to_vec()))?;
         let list = PyList::empty(py);
         for (name, f) in names.iter().zip(forces) {
             let d = PyDict::new(py);
@@ -419,6 +430,6 @@ pub fn drop<'py>(
     control_period: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, "linear", 0.0, 0, Some(unbalance_gmm), phase_deg, 9.80665)?;
-    let report = py.detach(|| run_drop(&rotor.rotor, o, duration)).map_err(to_py)?;
+    let report = detached(py, "drop", || run_drop(&rotor.rotor, o, duration))?.map_err(to_py)?;
     report_dict(py, &report)
 }

@@ -269,4 +269,12 @@ impl Batch {
         let s = &self.slots[i];
         s.has_final.then_some(s.final_obs.as_slice())
     }
+
+    /// Test hook of the bindings' internal-error path: panics in a worker of the batch's
+    /// thread pool, as a bug inside `step` would. Never called by the library itself.
+    #[doc(hidden)]
+    pub fn provoke_internal_error(&mut self) {
+        let last = self.slots.len().max(2) - 1;
+        pool().install(|| (0..=last).into_par_iter().for_each(|i| assert!(i != last, "provoked internal error in env {i}")));
+    }
 }
