@@ -247,14 +247,14 @@ impl PySimulation {
             let local = s.local_dofs();
             d.set_item("M", convert::matrix(py, &st.mass))?;
             d.set_item("K", convert::matrix(py, s.current_stiffness()))?;
-            d.set_item("D", convert::matrix(py, &st.damping))?;
+            d.set_item("D", convert::matrix(py, s.damping()))?;
             d.set_item("gravity", convert::vector(py, st.gravity.as_slice().to_vec()))?;
             d.set_item("P", convert::matrix(py, &st.local))?;
             d.set_item("tdb", local.tdb)?;
             d.set_item("amb", local.amb)?;
             d.set_item("sensor", local.sensor)?;
             d.set_item("unbalance", local.unbalance)?;
-            let u = s.rotor().unbalance;
+            let u = s.unbalance();
             d.set_item("unbalance_magnitude", u.map_or(0.0, |u| u.magnitude))?;
             d.set_item("unbalance_phase", u.map_or(0.0, |u| u.phase))?;
             let (q, v) = s.generalised_state();

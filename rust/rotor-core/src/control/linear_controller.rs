@@ -12,15 +12,22 @@
 
 use crate::error::RotorError;
 use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct LinearController {
+/// The controller's matrices, shared by its clones (e.g. the baselines of a batch of envs).
+#[derive(Debug, PartialEq)]
+struct Gains {
     a: DMatrix<f64>,
     b_y: DMatrix<f64>,
     b_u: DMatrix<f64>,
     c: DMatrix<f64>,
     d: DMatrix<f64>,
     offset: DVector<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearController {
+    gains: Arc<Gains>,
     state: DVector<f64>,
     initial: DVector<f64>,
 }
@@ -61,23 +68,32 @@ impl LinearController {
         if all.iter().any(|x| x.iter().any(|v| !v.is_finite())) || offset.iter().chain(initial.iter()).any(|v| !v.is_finite()) {
             return Err(RotorError::InvalidArgument { name: "controller", expected: "finite matrices".into(), got: "NaN or inf entries".into() });
         }
-        Ok(Self { a, b_y, b_u, c, d, state: initial.clone(), initial, offset })
+        Ok(Self { gains: Arc::new(Gains { a, b_y, b_u, c, d, offset }), state: initial.clone(), initial })
     }
 
     /// Number of sensor inputs p and current outputs m.
     pub fn dimensions(&self) -> (usize, usize) {
-        (self.b_y.ncols(), self.c.nrows())
+        (self.gains.b_y.ncols(), self.gains.c.nrows())
     }
 
     /// Commanded currents for the measurement y (before saturation).
     pub fn output(&self, y: &DVector<f64>) -> DVector<f64> {
-        &self.c * &self.state + &self.d * y + &self.offset
+        let g = &*self.gains;
+        &g.c * &self.state + &g.d * y + &g.offset
     }
 
     /// Advances the state with the measurement and the currents actually applied.
     pub fn update(&mut self, y: &DVector<f64>, applied: &DVector<f64>) {
-        let x = &self.a * &self.state + &self.b_y * y + &self.b_u * (applied - &self.offset);
+        let g = &*self.gains;
+        let x = &g.a * &self.state + &g.b_y * y + &g.b_u * (applied - &g.offset);
         self.state = x;
+    }
+
+    /// Heap bytes of this instance's own state, and of the gains it shares with its clones.
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let g = &*self.gains;
+        let f = std::mem::size_of::<f64>();
+        ((self.state.len() + self.initial.len()) * f, (g.a.len() + g.b_y.len() + g.b_u.len() + g.c.len() + g.d.len() + g.offset.len()) * f)
     }
 
     /// Back to the initial state.

@@ -21,6 +21,7 @@
 use crate::error::RotorError;
 use nalgebra::{DMatrix, DVector};
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Forces acting at the local DoFs, supplied by the simulation.
 ///
@@ -112,21 +113,32 @@ impl Workspace {
     }
 }
 
-#[derive(Debug, Clone)]
-pub struct Hht {
+/// The speed- and fault-independent data of the integrator, shared read-only by every clone
+/// (the environments of a batch hold one copy).
+#[derive(Debug)]
+struct HhtModel {
     params: HhtParams,
     beta: f64,
     gamma: f64,
     mass: DMatrix<f64>,
-    damping: DMatrix<f64>,
-    stiffness: DMatrix<f64>,
     /// Rows of P for the nonlinear DoFs (n_nl × n).
     pn: DMatrix<f64>,
-    /// P for all local DoFs (error estimate).
+    /// P for all local DoFs (error estimate, force jumps).
     p: DMatrix<f64>,
     mass_inv: DMatrix<f64>,
     /// M⁻¹ Pᵀ (n × n_local): acceleration per unit local force, for O(n·n_local) force jumps.
     mass_inv_p: DMatrix<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Hht {
+    model: Arc<HhtModel>,
+    /// D = C + Ω G: depends on the spin, so each instance owns it.
+    damping: DMatrix<f64>,
+    /// Shared between instances in the same fault mode.
+    stiffness: Arc<DMatrix<f64>>,
+    /// Compute the local error estimate (adaptive stepping) in [`Hht::step`].
+    estimate_error: bool,
     cache: HashMap<u64, StepMatrices>,
     work: Workspace,
 }
@@ -137,7 +149,7 @@ impl Hht {
         params: HhtParams,
         mass: DMatrix<f64>,
         damping: DMatrix<f64>,
-        stiffness: DMatrix<f64>,
+        stiffness: Arc<DMatrix<f64>>,
         pn: DMatrix<f64>,
         p: DMatrix<f64>,
     ) -> Result<Self, RotorError> {
@@ -154,20 +166,23 @@ impl Hht {
         })?;
         let work = Workspace::new(mass.nrows(), p.nrows(), pn.nrows());
         let mass_inv_p = &mass_inv * p.transpose();
-        Ok(Self {
+        let model = HhtModel {
             beta: (1.0 - params.alpha).powi(2) / 4.0,
             gamma: (1.0 - 2.0 * params.alpha) / 2.0,
             params,
             mass,
-            damping,
-            stiffness,
             pn,
             p,
             mass_inv,
             mass_inv_p,
-            cache: HashMap::new(),
-            work,
-        })
+        };
+        Ok(Self { model: Arc::new(model), damping, stiffness, estimate_error: true, cache: HashMap::new(), work })
+    }
+
+    /// Whether [`Hht::step`] computes the local error estimate (default true; fixed-step
+    /// callers that ignore it save an n_local × n product per step). Off, it reports 0.
+    pub fn set_error_estimate(&mut self, on: bool) {
+        self.estimate_error = on;
     }
 
     /// Replaces the damping (e.g. D = C + Ω G at a new spin speed).
@@ -177,13 +192,31 @@ impl Hht {
     }
 
     /// Replaces the stiffness (e.g. AMB negative stiffness switched off by a fault).
-    pub fn set_stiffness(&mut self, stiffness: DMatrix<f64>) {
-        self.stiffness = stiffness;
-        self.cache.clear();
+    pub fn set_stiffness(&mut self, stiffness: Arc<DMatrix<f64>>) {
+        if !Arc::ptr_eq(&self.stiffness, &stiffness) {
+            self.stiffness = stiffness;
+            self.cache.clear();
+        }
     }
 
     pub fn stiffness(&self) -> &DMatrix<f64> {
         &self.stiffness
+    }
+
+    /// Heap bytes owned by this instance alone (not the shared model): damping, cached step
+    /// matrices and workspace.
+    pub fn own_heap_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        let cached: usize = self.cache.values().map(|m| m.s_inv.len() + m.z.len() + m.w.len()).sum();
+        let w = &self.work;
+        let vectors = [&w.q_pred, &w.v_pred, &w.tmp, &w.rhs, &w.q1, &w.a1, &w.local_error, &w.u_pred, &w.w_pred, &w.u0, &w.u, &w.w, &w.f, &w.g, &w.up, &w.wp, &w.fp];
+        (self.damping.len() + cached + vectors.iter().map(|v| v.len()).sum::<usize>() + w.jac.len()) * f
+    }
+
+    /// Heap bytes of the shared model (M, Pₙ, P, M⁻¹, M⁻¹Pᵀ).
+    pub fn shared_heap_bytes(&self) -> usize {
+        let m = &self.model;
+        (m.mass.len() + m.pn.len() + m.p.len() + m.mass_inv.len() + m.mass_inv_p.len()) * std::mem::size_of::<f64>()
     }
 
     pub fn damping(&self) -> &DMatrix<f64> {
@@ -193,9 +226,9 @@ impl Hht {
     /// Consistent initial state: a₀ = M⁻¹ (f − D v − K q − ...) with the nonlinear forces at (q, v).
     pub fn initial_state(&self, q: DVector<f64>, v: DVector<f64>, f_ext: &DVector<f64>, forces: &dyn LocalForces) -> HhtState {
         let nl = self.nonlinear_at(&q, &v, forces);
-        let f = f_ext + self.pn.transpose() * DVector::from_column_slice(&nl);
-        let memory = &self.damping * &v + &self.stiffness * &q - &f;
-        let a = &self.mass_inv * (-&memory);
+        let f = f_ext + self.model.pn.transpose() * DVector::from_column_slice(&nl);
+        let memory = &self.damping * &v + &*self.stiffness * &q - &f;
+        let a = &self.model.mass_inv * (-&memory);
         HhtState { q, v, a, memory, nonlinear_forces: nl }
     }
 
@@ -203,14 +236,14 @@ impl Hht {
     /// hold): the memory term D v + K q − f loses Pᵀ Δf and the consistent acceleration gains
     /// M⁻¹ Pᵀ Δf — the same state [`Hht::initial_state`] would rebuild, without its n × n products.
     pub fn apply_local_force_jump(&self, state: &mut HhtState, delta_local: &DVector<f64>) {
-        state.memory.gemv_tr(-1.0, &self.p, delta_local, 1.0);
-        state.a.gemv(1.0, &self.mass_inv_p, delta_local, 1.0);
+        state.memory.gemv_tr(-1.0, &self.model.p, delta_local, 1.0);
+        state.a.gemv(1.0, &self.model.mass_inv_p, delta_local, 1.0);
     }
 
     fn nonlinear_at(&self, q: &DVector<f64>, v: &DVector<f64>, forces: &dyn LocalForces) -> Vec<f64> {
-        let u = &self.pn * q;
-        let w = &self.pn * v;
-        let mut f = vec![0.0; self.pn.nrows()];
+        let u = &self.model.pn * q;
+        let w = &self.model.pn * v;
+        let mut f = vec![0.0; self.model.pn.nrows()];
         forces.nonlinear(u.as_slice(), w.as_slice(), &mut f);
         f
     }
@@ -218,11 +251,12 @@ impl Hht {
     fn ensure_matrices(&mut self, h: f64) {
         let key = h.to_bits();
         if !self.cache.contains_key(&key) {
-            let c = 1.0 + self.params.alpha;
-            let s = &self.mass / (self.beta * h * h) + &self.damping * (c * self.gamma / (self.beta * h)) + &self.stiffness * c;
+            let m = &self.model;
+            let c = 1.0 + m.params.alpha;
+            let s = &m.mass / (m.beta * h * h) + &self.damping * (c * m.gamma / (m.beta * h)) + &*self.stiffness * c;
             let s_inv = s.lu().try_inverse().expect("HHT iteration matrix is non-singular (M/(βh²) dominates)");
-            let z = &s_inv * self.pn.transpose();
-            let w = &self.pn * &z;
+            let z = &s_inv * m.pn.transpose();
+            let w = &m.pn * &z;
             self.cache.insert(key, StepMatrices { s_inv, z, w });
         }
     }
@@ -239,11 +273,12 @@ impl Hht {
         f_local: &DVector<f64>,
         forces: &dyn LocalForces,
     ) -> Result<StepReport, RotorError> {
-        let (alpha, beta, gamma) = (self.params.alpha, self.beta, self.gamma);
+        self.ensure_matrices(h);
+        let model = &*self.model;
+        let (alpha, beta, gamma) = (model.params.alpha, model.beta, model.gamma);
         let c = 1.0 + alpha;
         let kw = gamma / (beta * h);
-        let (tol, max_it) = (self.params.newton_tolerance, self.params.max_newton_iterations);
-        self.ensure_matrices(h);
+        let (tol, max_it) = (model.params.newton_tolerance, model.params.max_newton_iterations);
         let m = &self.cache[&h.to_bits()];
         let ws = &mut self.work;
         // Predictors q̃ = q + h v + (½ − β) h² a, ṽ = v + (1 − γ) h a.
@@ -255,18 +290,18 @@ impl Hht {
         // r = M q̃/(βh²) + c D (kw q̃ − ṽ) + c (g + Pᵀ f_local) + α (D v + K q − f)₀.
         ws.tmp.copy_from(&ws.v_pred);
         ws.tmp.axpy(kw, &ws.q_pred, -1.0);
-        ws.rhs.gemv(1.0 / (beta * h * h), &self.mass, &ws.q_pred, 0.0);
+        ws.rhs.gemv(1.0 / (beta * h * h), &model.mass, &ws.q_pred, 0.0);
         ws.rhs.gemv(c, &self.damping, &ws.tmp, 1.0);
         ws.rhs.axpy(c, constant, 1.0);
-        ws.rhs.gemv_tr(c, &self.p, f_local, 1.0);
+        ws.rhs.gemv_tr(c, &model.p, f_local, 1.0);
         ws.rhs.axpy(alpha, &state.memory, 1.0);
         ws.q1.gemv(1.0, &m.s_inv, &ws.rhs, 0.0); // q⁰
-        let n_nl = self.pn.nrows();
+        let n_nl = model.pn.nrows();
         let mut iterations = 0;
         if n_nl > 0 {
-            ws.u_pred.gemv(1.0, &self.pn, &ws.q_pred, 0.0);
-            ws.w_pred.gemv(1.0, &self.pn, &ws.v_pred, 0.0);
-            ws.u0.gemv(1.0, &self.pn, &ws.q1, 0.0);
+            ws.u_pred.gemv(1.0, &model.pn, &ws.q_pred, 0.0);
+            ws.w_pred.gemv(1.0, &model.pn, &ws.v_pred, 0.0);
+            ws.u0.gemv(1.0, &model.pn, &ws.q1, 0.0);
             ws.u.copy_from(&ws.u0);
             let velocities = |u: &DVector<f64>, u_pred: &DVector<f64>, w_pred: &DVector<f64>, w: &mut DVector<f64>| {
                 w.copy_from(w_pred);
@@ -337,12 +372,17 @@ impl Hht {
             return Err(RotorError::Numerical { what: "time integration", detail: "non-finite state".into() });
         }
         // Zienkiewicz–Xie error estimate on the local DoFs.
-        ws.tmp.copy_from(&ws.a1);
-        ws.tmp.axpy(-1.0, &state.a, 1.0);
-        ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &self.p, &ws.tmp, 0.0);
+        let local_error = if self.estimate_error {
+            ws.tmp.copy_from(&ws.a1);
+            ws.tmp.axpy(-1.0, &state.a, 1.0);
+            ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &model.p, &ws.tmp, 0.0);
+            ws.local_error.amax()
+        } else {
+            0.0
+        };
         // The step satisfies M a₁ + c m₁ − α m₀ = 0 with m = D v + K q − f, so
         // m₁ = (α m₀ − M a₁)/c without two more n × n products.
-        ws.tmp.gemv(-1.0 / c, &self.mass, &ws.a1, 0.0);
+        ws.tmp.gemv(-1.0 / c, &model.mass, &ws.a1, 0.0);
         ws.tmp.axpy(alpha / c, &state.memory, 1.0);
         std::mem::swap(&mut state.q, &mut ws.q1);
         std::mem::swap(&mut state.v, &mut ws.v_pred);
@@ -350,7 +390,7 @@ impl Hht {
         std::mem::swap(&mut state.memory, &mut ws.tmp);
         state.nonlinear_forces.clear();
         state.nonlinear_forces.extend_from_slice(ws.f.as_slice());
-        Ok(StepReport { newton_iterations: iterations, local_error: ws.local_error.amax() })
+        Ok(StepReport { newton_iterations: iterations, local_error })
     }
 }
 

@@ -39,7 +39,7 @@ impl Simulation {
         LinearModel {
             mass: s.mass.clone(),
             stiffness: self.stiffness_with(FaultMode::None),
-            damping: s.damping.clone(),
+            damping: self.damping().clone(),
             input,
             output,
         }

@@ -15,6 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use std::sync::Arc;
 
 /// Running statistics of one TDB since the last [`Simulation::reset_stats`].
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -122,17 +123,44 @@ pub struct SimSnapshot {
     unbalance: Option<Unbalance>,
 }
 
-/// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
-#[derive(Debug, Clone)]
-pub struct Simulation {
+/// The model data of a [`Simulation`] that no step, restart or fault changes: shared
+/// read-only (one copy per batch of environments, whatever its size).
+#[derive(Debug)]
+struct SharedModel {
+    /// The rotor as built (its `unbalance` is the initial one; see [`Simulation::unbalance`]).
     rotor: Rotor,
-    options: SimOptions,
     local: LocalDofs,
     structure: Structure,
-    hht: Hht,
-    state: HhtState,
     /// Rows of P for the nonlinear local DoFs.
     nonlinear_rows: Vec<usize>,
+    /// K with the AMB negative stiffness of each fault mode, in [`fault_index`] order.
+    stiffness: [Arc<DMatrix<f64>>; 3],
+}
+
+fn fault_index(fault: FaultMode) -> usize {
+    match fault {
+        FaultMode::None => 0,
+        FaultMode::PowerLoss => 1,
+        FaultMode::ControllerTrip => 2,
+    }
+}
+
+/// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
+/// Cloning shares the immutable model (structure, reduction, stiffness variants, HHT model);
+/// only the spin-dependent matrices, the state and the workspace are copied.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    shared: Arc<SharedModel>,
+    options: SimOptions,
+    /// Current unbalance (restart may change it).
+    unbalance: Option<Unbalance>,
+    hht: Hht,
+    state: HhtState,
+    /// State-independent local forces of the current substep (preallocated).
+    f_local: DVector<f64>,
+    /// TDB displacements and velocities (preallocated, 2 per TDB).
+    tdb_u: DVector<f64>,
+    tdb_w: DVector<f64>,
     time: f64,
     currents: Vec<f64>,
     fault: FaultMode,
@@ -182,10 +210,10 @@ impl Simulation {
         let mats = assemble(&rotor);
         let local = LocalDofs::new(&rotor);
         let structure = match options.model {
-            ModelKind::Full { .. } => Structure::full(&mats, &local, options.spin, options.gravity),
+            ModelKind::Full { .. } => Structure::full(&mats, &local, options.gravity),
             ModelKind::Reduced { modes, .. } => {
                 let t = craig_bampton(&mats, &local.unique(), modes)?;
-                Structure::projected(&mats, &local, options.spin, options.gravity, t)
+                Structure::projected(&mats, &local, options.gravity, t)
             }
         };
         let n_tdb = 2 * rotor.tdbs.len();
@@ -195,16 +223,23 @@ impl Simulation {
         }
         let pn = DMatrix::from_fn(nonlinear_rows.len(), structure.n(), |i, j| structure.local[(nonlinear_rows[i], j)]);
         let fault = FaultMode::None;
-        let stiffness = Self::stiffness_for(&rotor, &options, &local, &structure, fault);
-        let hht = Hht::new(options.hht, structure.mass.clone(), structure.damping.clone(), stiffness, pn, structure.local.clone())?;
+        let stiffness = [FaultMode::None, FaultMode::PowerLoss, FaultMode::ControllerTrip]
+            .map(|f| Arc::new(Self::stiffness_for(&rotor, &options, &local, &structure, f)));
+        let mut hht = Hht::new(options.hht, structure.mass.clone(), structure.damping(options.spin), stiffness[fault_index(fault)].clone(), pn, structure.local.clone())?;
+        hht.set_error_estimate(matches!(options.model, ModelKind::Full { .. }));
         let n = structure.n();
         let currents = vec![0.0; 2 * rotor.ambs.len()];
         let noise = (options.sensor_noise > 0.0).then(|| Normal::new(0.0, options.sensor_noise).expect("validated"));
+        let n_local = local.len();
+        let n_tdb_dofs = 2 * rotor.tdbs.len();
+        let unbalance = rotor.unbalance;
         let mut sim = Self {
-            local,
+            unbalance,
             hht,
             state: HhtState::placeholder(n),
-            nonlinear_rows,
+            f_local: DVector::zeros(n_local),
+            tdb_u: DVector::zeros(n_tdb_dofs),
+            tdb_w: DVector::zeros(n_tdb_dofs),
             time: 0.0,
             currents,
             fault,
@@ -215,12 +250,15 @@ impl Simulation {
             level: 0,
             steps: 0,
             diverged: None,
-            structure,
-            rotor,
+            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness }),
             options,
         };
         sim.set_state(DVector::zeros(n), DVector::zeros(n));
         Ok(sim)
+    }
+
+    fn stiffness_arc(&self, fault: FaultMode) -> Arc<DMatrix<f64>> {
+        self.shared.stiffness[fault_index(fault)].clone()
     }
 
     /// K in generalised coordinates with the linear AMB negative stiffness −k_s on the
@@ -240,31 +278,38 @@ impl Simulation {
     }
 
     fn forces(&self) -> Forces<'_> {
-        forces_of(&self.rotor, &self.options, self.fault, &self.currents)
+        forces_of(&self.shared.rotor, &self.options, self.fault, &self.currents)
     }
 
     /// State-independent local forces (linear-AMB current forces, unbalance) at time t.
     fn external_local(&self, t: f64) -> DVector<f64> {
-        let mut local = DVector::zeros(self.local.len());
+        let mut local = DVector::zeros(self.shared.local.len());
+        self.write_external_local(t, &mut local);
+        local
+    }
+
+    /// [`Simulation::external_local`] into a preallocated vector.
+    fn write_external_local(&self, t: f64, local: &mut DVector<f64>) {
+        let layout = &self.shared.local;
+        local.fill(0.0);
         if self.options.amb_model == AmbForceModel::Linear && self.fault == FaultMode::None {
-            for (j, a) in self.rotor.ambs.iter().enumerate() {
+            for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
                 for axis in 0..2 {
-                    local[self.local.amb + 2 * j + axis] = a.current_stiffness * saturate(a, self.currents[2 * j + axis]);
+                    local[layout.amb + 2 * j + axis] = a.current_stiffness * saturate(a, self.currents[2 * j + axis]);
                 }
             }
         }
-        if let (Some(u), Some(o)) = (self.rotor.unbalance, self.local.unbalance) {
+        if let (Some(u), Some(o)) = (self.unbalance, layout.unbalance) {
             let amplitude = u.magnitude * self.options.spin * self.options.spin;
             let angle = self.options.spin * t + u.phase;
             local[o] += amplitude * angle.cos();
             local[o + 1] += amplitude * angle.sin();
         }
-        local
     }
 
     /// Gravity plus the state-independent local forces at time t, in generalised coordinates.
     fn external(&self, t: f64) -> DVector<f64> {
-        &self.structure.gravity + self.structure.local.transpose() * self.external_local(t)
+        &self.shared.structure.gravity + self.shared.structure.local.transpose() * self.external_local(t)
     }
 
     /// Sets the generalised state (q, q̇) and recomputes the consistent acceleration.
@@ -281,7 +326,7 @@ impl Simulation {
             return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.currents.len()), got: format!("{} values", currents.len()) });
         }
         let before = self.external_local(self.time);
-        for (j, a) in self.rotor.ambs.iter().enumerate() {
+        for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
             for axis in 0..2 {
                 self.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
             }
@@ -300,7 +345,7 @@ impl Simulation {
         if !spin.is_finite() {
             return Err(RotorError::InvalidArgument { name: "spin", expected: "a finite spin speed".into(), got: spin.to_string() });
         }
-        self.rotor.unbalance = match (unbalance, self.local.unbalance) {
+        self.unbalance = match (unbalance, self.shared.local.unbalance) {
             (None, _) => None,
             (Some((magnitude, _)), None) if magnitude == 0.0 => None,
             (Some((magnitude, phase)), Some(_)) => {
@@ -315,8 +360,7 @@ impl Simulation {
             }
         };
         self.options.spin = spin;
-        self.structure.set_spin(spin);
-        self.hht.set_damping(self.structure.damping.clone());
+        self.hht.set_damping(self.shared.structure.damping(spin));
         self.time = 0.0;
         self.currents.iter_mut().for_each(|c| *c = 0.0);
         self.set_fault(FaultMode::None);
@@ -324,7 +368,7 @@ impl Simulation {
         self.rng = ChaCha8Rng::seed_from_u64(noise_seed);
         self.level = 0;
         self.diverged = None;
-        let n = self.structure.n();
+        let n = self.shared.structure.n();
         self.set_state(DVector::zeros(n), DVector::zeros(n));
         Ok(())
     }
@@ -341,25 +385,23 @@ impl Simulation {
             steps: self.steps,
             diverged: self.diverged.clone(),
             spin: self.options.spin,
-            unbalance: self.rotor.unbalance,
+            unbalance: self.unbalance,
         }
     }
 
     /// Restores a [`SimSnapshot`] taken from a simulation of the same rotor and options.
     pub fn restore(&mut self, s: SimSnapshot) -> Result<(), RotorError> {
-        let n = self.structure.n();
+        let n = self.shared.structure.n();
         if s.state.q.len() != n || s.currents.len() != self.currents.len() || s.stats.len() != self.stats.len()
-            || (s.unbalance.is_some() && self.local.unbalance.is_none())
+            || (s.unbalance.is_some() && self.shared.local.unbalance.is_none())
         {
             return Err(RotorError::InvalidArgument { name: "snapshot", expected: format!("a snapshot of this model ({n} coordinates)"), got: format!("{} coordinates", s.state.q.len()) });
         }
         self.options.spin = s.spin;
-        self.structure.set_spin(s.spin);
-        self.hht.set_damping(self.structure.damping.clone());
-        self.rotor.unbalance = s.unbalance;
+        self.hht.set_damping(self.shared.structure.damping(s.spin));
+        self.unbalance = s.unbalance;
         self.fault = s.fault;
-        let k = Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, s.fault);
-        self.hht.set_stiffness(k);
+        self.hht.set_stiffness(self.stiffness_arc(s.fault));
         self.state = s.state;
         self.time = s.time;
         self.currents = s.currents;
@@ -383,8 +425,7 @@ impl Simulation {
     pub fn set_fault(&mut self, fault: FaultMode) {
         if fault != self.fault {
             self.fault = fault;
-            let k = Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, fault);
-            self.hht.set_stiffness(k);
+            self.hht.set_stiffness(self.stiffness_arc(fault));
             let (q, v) = (self.state.q.clone(), self.state.v.clone());
             self.set_state(q, v);
         }
@@ -420,9 +461,13 @@ impl Simulation {
     }
 
     fn substep_bisecting(&mut self, h: f64, t_end: f64, depth: u32) -> Result<(), RotorError> {
-        let f = self.external_local(t_end);
-        let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
-        match self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces) {
+        let mut f = std::mem::take(&mut self.f_local);
+        self.write_external_local(t_end, &mut f);
+        let shared = &*self.shared;
+        let forces = forces_of(&shared.rotor, &self.options, self.fault, &self.currents);
+        let result = self.hht.step(&mut self.state, h, &shared.structure.gravity, &f, &forces);
+        self.f_local = f;
+        match result {
             Ok(_) => {
                 self.time = t_end;
                 self.steps += 1;
@@ -449,8 +494,9 @@ impl Simulation {
             let t_end = t_start + tc * ((done + stride) as f64 / total as f64);
             let f = self.external_local(t_end);
             let saved = self.state.clone();
-            let forces = forces_of(&self.rotor, &self.options, self.fault, &self.currents);
-            let report = self.hht.step(&mut self.state, h, &self.structure.gravity, &f, &forces);
+            let shared = &*self.shared;
+            let forces = forces_of(&shared.rotor, &self.options, self.fault, &self.currents);
+            let report = self.hht.step(&mut self.state, h, &shared.structure.gravity, &f, &forces);
             let accept = match &report {
                 Ok(r) => r.local_error <= tolerance,
                 Err(_) => false,
@@ -480,30 +526,66 @@ impl Simulation {
         self.refresh_tdb_forces();
         for (i, f) in self.last_forces.iter().enumerate() {
             self.stats[i].update(f, self.options.impact_threshold);
-            let limit = self.options.divergence_penetration * self.rotor.tdbs[i].clearance;
+            let tdb = &self.shared.rotor.tdbs[i];
+            let limit = self.options.divergence_penetration * tdb.clearance;
             if !(f.penetration < limit) {
                 return Err(RotorError::Numerical {
                     what: "time integration",
-                    detail: format!("runaway penetration {:e} m at {} (limit {limit:e} m)", f.penetration, self.rotor.tdbs[i].name),
+                    detail: format!("runaway penetration {:e} m at {} (limit {limit:e} m)", f.penetration, tdb.name),
                 });
             }
         }
         Ok(())
     }
 
+    /// TDB forces at the current state (the TDB rows come first in Pₙ, see `new`).
     fn refresh_tdb_forces(&mut self) {
-        let u = self.local_displacements();
-        let w = &self.structure.local * &self.state.v;
-        for (i, t) in self.rotor.tdbs.iter().enumerate() {
-            let (ix, iy) = (self.local.tdb + 2 * i, self.local.tdb + 2 * i + 1);
-            self.last_forces[i] = tdb_force(t, u[ix], u[iy], w[ix], w[iy], self.options.spin);
+        let shared = &*self.shared;
+        let p = &shared.structure.local;
+        let first = shared.local.tdb;
+        for k in 0..self.tdb_u.len() {
+            let row = p.row(first + k);
+            self.tdb_u[k] = row.dot(&self.state.q.transpose());
+            self.tdb_w[k] = row.dot(&self.state.v.transpose());
+        }
+        for (i, t) in shared.rotor.tdbs.iter().enumerate() {
+            let (u, w) = (&self.tdb_u, &self.tdb_w);
+            self.last_forces[i] = tdb_force(t, u[2 * i], u[2 * i + 1], w[2 * i], w[2 * i + 1], self.options.spin);
         }
     }
 
     // --- readers -------------------------------------------------------------------------
 
+    /// The rotor as built; its `unbalance` is the one at construction (see [`Simulation::unbalance`]).
     pub fn rotor(&self) -> &Rotor {
-        &self.rotor
+        &self.shared.rotor
+    }
+
+    /// The unbalance simulated now (restart may have changed it).
+    pub fn unbalance(&self) -> Option<Unbalance> {
+        self.unbalance
+    }
+
+    /// D = C + Ω G at the current spin, in generalised coordinates.
+    pub fn damping(&self) -> &DMatrix<f64> {
+        self.hht.damping()
+    }
+
+    /// Heap bytes owned by this simulation alone, and bytes of the model data it shares with
+    /// its clones (structure, reduction, stiffness variants, HHT model), as
+    /// (own, shared). Counts the matrix and vector payloads, not allocator overhead.
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let f = std::mem::size_of::<f64>();
+        let s = &self.state;
+        let own_vectors = s.q.len() + s.v.len() + s.a.len() + s.q.len() + s.nonlinear_forces.len()
+            + self.f_local.len() + self.tdb_u.len() + self.tdb_w.len() + self.currents.len();
+        let own = own_vectors * f + self.hht.own_heap_bytes()
+            + self.stats.len() * std::mem::size_of::<TdbStats>() + self.last_forces.len() * std::mem::size_of::<TdbForce>();
+        let st = &self.shared.structure;
+        let structure = st.mass.len() + st.stiffness.len() + st.base_damping.len() + st.gyroscopic.len() + st.gravity.len()
+            + st.local.len() + st.to_physical.as_ref().map_or(0, |t| t.len());
+        let stiffness: usize = self.shared.stiffness.iter().map(|k| k.len()).sum();
+        (own, (structure + stiffness) * f + self.hht.shared_heap_bytes())
     }
 
     pub fn options(&self) -> &SimOptions {
@@ -536,19 +618,19 @@ impl Simulation {
 
     /// Physical displacements and velocities of every DoF (reconstructed for the reduced model).
     pub fn physical_state(&self) -> (DVector<f64>, DVector<f64>) {
-        (self.structure.physical(&self.state.q), self.structure.physical(&self.state.v))
+        (self.shared.structure.physical(&self.state.q), self.shared.structure.physical(&self.state.v))
     }
 
     /// Displacements at the local DoFs (order of [`LocalDofs`]).
     pub fn local_displacements(&self) -> DVector<f64> {
-        &self.structure.local * &self.state.q
+        &self.shared.structure.local * &self.state.q
     }
 
     /// Sensor signals `[S₀ x, S₀ y, S₁ x, …]` (m), with noise if configured.
     pub fn sensors(&mut self) -> Vec<f64> {
         let u = self.local_displacements();
-        let n = 2 * self.rotor.ambs.len();
-        let mut out: Vec<f64> = (0..n).map(|k| u[self.local.sensor + k]).collect();
+        let n = 2 * self.shared.rotor.ambs.len();
+        let mut out: Vec<f64> = (0..n).map(|k| u[self.shared.local.sensor + k]).collect();
         if let Some(noise) = self.noise {
             for v in &mut out {
                 *v += noise.sample(&mut self.rng);
@@ -559,8 +641,8 @@ impl Simulation {
 
     /// Sensor velocities (m/s), noise-free.
     pub fn sensor_velocities(&self) -> Vec<f64> {
-        let w = &self.structure.local * &self.state.v;
-        (0..2 * self.rotor.ambs.len()).map(|k| w[self.local.sensor + k]).collect()
+        let w = &self.shared.structure.local * &self.state.v;
+        (0..2 * self.shared.rotor.ambs.len()).map(|k| w[self.shared.local.sensor + k]).collect()
     }
 
     /// Forces of each TDB on the rotor at the current state.
@@ -580,21 +662,22 @@ impl Simulation {
 
     /// Local DoF layout.
     pub fn local_dofs(&self) -> &LocalDofs {
-        &self.local
+        &self.shared.local
     }
 
+    /// The linear structure (M, K, C, G, P, …); D at the current spin is [`Simulation::damping`].
     pub fn structure(&self) -> &Structure {
-        &self.structure
+        &self.shared.structure
     }
 
     pub(crate) fn nonlinear_rows(&self) -> &[usize] {
-        &self.nonlinear_rows
+        &self.shared.nonlinear_rows
     }
 
     /// Nonlinear local forces of a non-rotating rotor at rest (zero velocity, no spin, so no
     /// friction) at the local displacements `u_local`.
     pub(crate) fn static_nonlinear_forces_at(&self, u_local: &DVector<f64>) -> Vec<f64> {
-        let u: Vec<f64> = self.nonlinear_rows.iter().map(|&r| u_local[r]).collect();
+        let u: Vec<f64> = self.shared.nonlinear_rows.iter().map(|&r| u_local[r]).collect();
         let w = vec![0.0; u.len()];
         let mut f = vec![0.0; u.len()];
         let forces = Forces { spin: 0.0, ..self.forces() };
@@ -604,7 +687,7 @@ impl Simulation {
 
     /// Stiffness with the AMB negative stiffness of a fault mode (generalised coordinates).
     pub(crate) fn stiffness_with(&self, fault: FaultMode) -> DMatrix<f64> {
-        Self::stiffness_for(&self.rotor, &self.options, &self.local, &self.structure, fault)
+        (*self.shared.stiffness[fault_index(fault)]).clone()
     }
 
     pub(crate) fn current_stiffness_matrix(&self) -> &DMatrix<f64> {
@@ -618,7 +701,7 @@ impl Simulation {
 
     /// Rows of the local DoFs with state-dependent forces (TDBs, and AMBs for bias flux).
     pub fn nonlinear_local_rows(&self) -> &[usize] {
-        &self.nonlinear_rows
+        &self.shared.nonlinear_rows
     }
 }
 

@@ -83,8 +83,6 @@ pub struct Structure {
     pub mass: DMatrix<f64>,
     /// Shaft + supports, without AMB negative stiffness (added per fault mode by the stepper).
     pub stiffness: DMatrix<f64>,
-    /// C + Ω G at the spin speed Ω (see [`Structure::set_spin`]).
-    pub damping: DMatrix<f64>,
     /// Speed-independent damping C (supports, Rayleigh).
     pub base_damping: DMatrix<f64>,
     /// Gyroscopic matrix G (skew-symmetric), so that D = C + Ω G.
@@ -99,7 +97,7 @@ pub struct Structure {
 
 impl Structure {
     /// The full-order model: q = all physical DoFs.
-    pub fn full(mats: &GlobalMatrices, local: &LocalDofs, spin: f64, g: f64) -> Self {
+    pub fn full(mats: &GlobalMatrices, local: &LocalDofs, g: f64) -> Self {
         let n = mats.mass.nrows();
         let mut p = DMatrix::zeros(local.len(), n);
         for (row, &d) in local.dofs.iter().enumerate() {
@@ -108,7 +106,6 @@ impl Structure {
         Self {
             mass: mats.mass.clone(),
             stiffness: mats.stiffness.clone(),
-            damping: &mats.damping + &mats.gyroscopic * spin,
             base_damping: mats.damping.clone(),
             gyroscopic: mats.gyroscopic.clone(),
             gravity: gravity(&mats.mass, g),
@@ -118,7 +115,7 @@ impl Structure {
     }
 
     /// Projects the full matrices onto q_full = T q.
-    pub fn projected(mats: &GlobalMatrices, local: &LocalDofs, spin: f64, g: f64, t: DMatrix<f64>) -> Self {
+    pub fn projected(mats: &GlobalMatrices, local: &LocalDofs, g: f64, t: DMatrix<f64>) -> Self {
         let tt = t.transpose();
         let project = |a: &DMatrix<f64>| {
             let p = &tt * a * &t;
@@ -133,7 +130,6 @@ impl Structure {
         Self {
             mass: project(&mats.mass),
             stiffness: project(&mats.stiffness),
-            damping: &base_damping + &gyroscopic * spin,
             base_damping,
             gyroscopic,
             gravity: &tt * gravity(&mats.mass, g),
@@ -142,9 +138,9 @@ impl Structure {
         }
     }
 
-    /// D = C + Ω G at a new spin speed Ω (rad/s).
-    pub fn set_spin(&mut self, spin: f64) {
-        self.damping = &self.base_damping + &self.gyroscopic * spin;
+    /// D = C + Ω G at the spin speed Ω (rad/s).
+    pub fn damping(&self, spin: f64) -> DMatrix<f64> {
+        &self.base_damping + &self.gyroscopic * spin
     }
 
     pub fn n(&self) -> usize {
