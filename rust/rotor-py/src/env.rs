@@ -219,6 +219,16 @@ impl PyEnvBatch {
         Ok(self.lock(py)?.env(0).max_current().to_vec())
     }
 
+    /// Heap bytes (matrix and vector payloads, no allocator overhead): dict per_env (owned
+    /// by env 0 alone; every env owns the same amount) and shared (model data held once).
+    fn heap_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (own, shared) = self.lock(py)?.env(0).heap_bytes();
+        let d = PyDict::new(py);
+        d.set_item("per_env", own)?;
+        d.set_item("shared", shared)?;
+        Ok(d)
+    }
+
     /// The batch's running state (JSON text as bytes) for mid-episode pickling.
     fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
         let text = self.run(py, "snapshot", |b| b.snapshot_json())?;

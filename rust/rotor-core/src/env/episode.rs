@@ -206,6 +206,20 @@ impl Episode {
         &self.config
     }
 
+    /// Heap bytes owned by this episode alone (simulation state and spin-dependent matrices,
+    /// controller state, buffers), and bytes of the model data it shares with the other
+    /// episodes of its batch (reduced model, stiffness variants, controller gains).
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let (sim_own, sim_shared) = self.sim.heap_bytes();
+        let (ctrl_own, ctrl_shared) = self.baseline.heap_bytes();
+        let r = &self.run;
+        let f = std::mem::size_of::<f64>();
+        let own = (r.sensors.len() + r.previous.len() + r.command.len() + self.max_current.len()) * f
+            + r.obs.len() * std::mem::size_of::<f32>()
+            + (r.record.peak_forces.len() + r.record.tdb_x.len() + r.record.tdb_y.len()) * f;
+        (sim_own + ctrl_own + own, sim_shared + ctrl_shared)
+    }
+
     pub fn simulation(&self) -> &Simulation {
         &self.sim
     }
