@@ -35,6 +35,9 @@ class Simulation:
     unbalance_gmm  None: the rotor file's [unbalance]; else magnitude (g mm) at its node
     phase_deg      unbalance phase (deg) when ``unbalance_gmm`` is given
     gravity        along -y (m/s^2), default 9.80665
+    free_flight    reduced model, linear AMBs powered: integrate control periods that stay
+                   clear of the TDBs with their exact discretisation (default True; see
+                   docs/performance.md); contact periods always use HHT substeps
     ============== ========================================================================
 
     A diverging integration raises :class:`rotor_gym.SimulationDiverged` and the simulation
@@ -44,12 +47,13 @@ class Simulation:
     def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: Model = "reduced", *, modes: int | None = None,
                  substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
                  amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
-                 unbalance_gmm: float | None = None, phase_deg: float = 0.0, gravity: float = 9.80665):
+                 unbalance_gmm: float | None = None, phase_deg: float = 0.0, gravity: float = 9.80665,
+                 free_flight: bool = True):
         self.rotor = rotor
         self._sim = _core.Simulation(rotor._core, float(speed_hz), model, modes, substeps,
                                      tolerance, float(control_period), amb_model, float(sensor_noise),
                                      int(seed), None if unbalance_gmm is None else float(unbalance_gmm),
-                                     float(phase_deg), float(gravity))
+                                     float(phase_deg), float(gravity), bool(free_flight))
 
     def levitate_static(self) -> np.ndarray:
         """Levitated at the centre on static currents (sensors read zero); returns the currents (A)."""
@@ -92,6 +96,11 @@ class Simulation:
     def steps(self) -> int:
         """Integration steps taken so far."""
         return self._sim.steps
+
+    @property
+    def free_periods(self) -> int:
+        """Control periods integrated by the exact free-flight map (the rest used HHT substeps)."""
+        return self._sim.free_periods
 
     @property
     def currents(self) -> np.ndarray:

@@ -86,5 +86,6 @@ COMMON_ARGS = """
     | ``reward_weights``      | defaults above | dict with any of displacement, force, current, levitated, termination_penalty |
     | ``lqr_weights``         | ``LqrWeights()`` | weights of the baseline design                      |
     | ``modes``               | 32             | fixed-interface modes of the reduced model            |
+    | ``exact_free_flight``   | True           | periods clear of the TDBs use the exact period map (``docs/performance.md``); False: HHT substeps always |
     | ``render_mode``         | None           | ``"rgb_array"``: TDB orbits with force indicators     |
 """

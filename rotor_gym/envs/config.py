@@ -71,6 +71,7 @@ class EnvArgs:
     reward_weights: RewardWeights | Mapping[str, float] | None = None
     lqr_weights: LqrWeights | None = None
     modes: int = 32
+    exact_free_flight: bool = True
 
 
 def as_range(name: str, value: Any) -> list[float]:
@@ -128,6 +129,7 @@ def core_config(args: EnvArgs) -> dict[str, Any]:
         "control_period": float(args.control_period_s),
         "substeps": substeps_for(args.control_period_s),
         "modes": int(args.modes),
+        "free_flight": bool(args.exact_free_flight),
         "settle_time": float(args.settle_time_s),
         "power_loss_in_reset": bool(args.power_loss_in_reset),
         "residual_scale": float(args.residual_scale),

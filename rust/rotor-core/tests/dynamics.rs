@@ -205,3 +205,63 @@ fn reduced_model_survives_grazing_contact_at_150_hz() {
     assert!(report.diverged.is_none(), "{:?}", report.diverged);
     assert!((report.simulated_time_s - 0.1).abs() < 1e-9);
 }
+
+/// The exact free-flight period map (sim::free_flight) on a linear supported rotor with
+/// unbalance (no AMB, no TDB: every period is free): after the transient the sampled state at
+/// the unbalance node equals the frequency-domain steady state of the same reduced model,
+/// Re(X e^{jΩt}) with (K − Ω²M + jΩ(C + ΩG)) X = Pᵀ F, at every sample — to 1e-7 of the
+/// amplitude (measured 4e-11); HHT-α with 10 µs steps carries its period error (measured 3e-6).
+#[test]
+fn free_flight_map_equals_the_frequency_domain_steady_state() {
+    let mut rotor = presets::load("ross-example").unwrap();
+    let unbalance = Unbalance { node: 7, magnitude: 1e-4, phase: 0.3 };
+    rotor.unbalance = Some(unbalance);
+    let w = 2.0 * PI * 60.0;
+    let run = |free_flight: bool| {
+        let options = SimOptions { spin: w, model: ModelKind::Reduced { modes: 16, substeps: 10 }, gravity: 0.0, unbalance: Some(unbalance), free_flight, ..SimOptions::default() };
+        let mut sim = Simulation::new(&rotor, options).unwrap();
+        for _ in 0..15_000 {
+            sim.step().unwrap();
+        }
+        let mut samples = Vec::new();
+        for _ in 0..200 {
+            sim.step().unwrap();
+            let u = sim.local_displacements();
+            let o = sim.local_dofs().unbalance.unwrap();
+            samples.push((sim.time(), u[o], u[o + 1]));
+        }
+        (sim, samples)
+    };
+    let (sim, exact) = run(true);
+    assert_eq!(sim.free_periods(), 15_200, "every period is free (no TDB) and must use the map");
+    let (hht_sim, hht) = run(false);
+    assert_eq!(hht_sim.free_periods(), 0);
+    // Frequency-domain steady state of the same reduced model.
+    let s = sim.structure();
+    let n = s.n();
+    let c = |re: f64| Complex::new(re, 0.0);
+    let damping = sim.damping();
+    let dyn_stiffness = DMatrix::from_fn(n, n, |i, j| {
+        c(s.stiffness[(i, j)] - w * w * s.mass[(i, j)]) + Complex::new(0.0, w) * c(damping[(i, j)])
+    });
+    let o = sim.local_dofs().unbalance.unwrap();
+    let amp = unbalance.magnitude * w * w;
+    let (fx, fy) = (Complex::from_polar(amp, unbalance.phase), Complex::from_polar(amp, unbalance.phase - PI / 2.0));
+    let f = DVector::from_fn(n, |j, _| c(s.local[(o, j)]) * fx + c(s.local[(o + 1, j)]) * fy);
+    let x = dyn_stiffness.lu().solve(&f).unwrap();
+    let (px, py) = (
+        (0..n).map(|j| c(s.local[(o, j)]) * x[j]).sum::<Complex<f64>>(),
+        (0..n).map(|j| c(s.local[(o + 1, j)]) * x[j]).sum::<Complex<f64>>(),
+    );
+    let scale = px.norm().max(py.norm());
+    let worst = |samples: &[(f64, f64, f64)]| {
+        samples.iter().map(|&(t, ux, uy)| {
+            let e = Complex::from_polar(1.0, w * t);
+            ((ux - (px * e).re).abs()).max((uy - (py * e).re).abs())
+        }).fold(0.0f64, f64::max) / scale
+    };
+    let (err_exact, err_hht) = (worst(&exact), worst(&hht));
+    eprintln!("steady state vs frequency domain: exact map {err_exact:e}, HHT 10 substeps {err_hht:e} (relative to {scale:e} m)");
+    assert!(err_exact < 1e-7, "exact map deviates {err_exact:e}");
+    assert!(err_hht > 10.0 * err_exact, "HHT should carry a visible period error ({err_hht:e})");
+}

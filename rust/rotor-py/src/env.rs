@@ -57,6 +57,7 @@ fn config_from(d: &Bound<'_, PyDict>) -> PyResult<EnvConfig> {
         control_period: item(d, "control_period")?,
         substeps: item(d, "substeps")?,
         modes: item(d, "modes")?,
+        free_flight: item(d, "free_flight")?,
         settle_time: item(d, "settle_time")?,
         power_loss_in_reset: item(d, "power_loss_in_reset")?,
         residual_scale: item(d, "residual_scale")?,
@@ -182,6 +183,7 @@ impl PyEnvBatch {
             control_period: config.control_period,
             model: ModelKind::Reduced { modes: config.modes, substeps: config.substeps },
             sensor_noise: config.sensor_noise,
+            free_flight: config.free_flight,
             // Magnitude and phase are set per episode; the node comes from the rotor file.
             unbalance: rotor.rotor.unbalance.map(|u| Unbalance { magnitude: 0.0, ..u }),
             ..SimOptions::for_rotor(&rotor.rotor)

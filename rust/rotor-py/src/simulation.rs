@@ -169,7 +169,7 @@ impl PySimulation {
     #[new]
     #[pyo3(signature = (rotor, speed_hz = 0.0, model = "reduced", modes = None, substeps = None, tolerance = None,
         control_period = 1e-4, amb_model = "linear", sensor_noise = 0.0, seed = 0, unbalance_gmm = None,
-        phase_deg = 0.0, gravity = 9.80665))]
+        phase_deg = 0.0, gravity = 9.80665, free_flight = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -186,8 +186,9 @@ impl PySimulation {
         unbalance_gmm: Option<f64>,
         phase_deg: f64,
         gravity: f64,
+        free_flight: bool,
     ) -> PyResult<Self> {
-        let o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)?;
+        let o = SimOptions { free_flight, ..options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)? };
         let sim = detached(py, "building the simulation", || Simulation::new(&rotor.rotor, o))?.map_err(to_py)?;
         Ok(Self { inner: Mutex::new((sim, None)), broken: Broken::default() })
     }
@@ -345,6 +346,12 @@ impl PySimulation {
     #[getter]
     fn steps(&self, py: Python<'_>) -> PyResult<u64> {
         self.with(py, |s| s.steps())
+    }
+
+    /// Control periods integrated by the exact free-flight map.
+    #[getter]
+    fn free_periods(&self, py: Python<'_>) -> PyResult<u64> {
+        self.with(py, |s| s.free_periods())
     }
 
     /// Saturated currents held (A).

@@ -71,6 +71,8 @@ pub struct EnvConfig {
     pub substeps: usize,
     /// Fixed-interface modes of the reduced model.
     pub modes: usize,
+    /// Integrate control periods clear of the TDBs exactly ([`crate::sim::free_flight`]).
+    pub free_flight: bool,
     /// Drop: time levitated under the baseline before the fault (s).
     pub settle_time: f64,
     /// Drop: simulate the fault inside `reset` (the episode starts when power returns) or as the

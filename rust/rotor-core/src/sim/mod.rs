@@ -3,6 +3,7 @@
 
 mod closed_loop;
 mod equilibrium;
+pub mod free_flight;
 pub mod hht;
 mod linear_model;
 pub mod options;

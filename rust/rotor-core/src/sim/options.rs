@@ -49,6 +49,10 @@ pub struct SimOptions {
     pub impact_threshold: f64,
     /// A penetration beyond this many clearances counts as divergence. Default 50.
     pub divergence_penetration: f64,
+    /// Reduced model, linear AMBs, fault mode none: integrate a control period that stays clear
+    /// of the TDBs with its exact discretisation ([`super::free_flight`]) instead of HHT
+    /// substeps. Default true. Costs ≈ 140 KB per simulation for the period map.
+    pub free_flight: bool,
 }
 
 impl Default for SimOptions {
@@ -65,6 +69,7 @@ impl Default for SimOptions {
             hht: HhtParams::default(),
             impact_threshold: 10e3,
             divergence_penetration: 50.0,
+            free_flight: true,
         }
     }
 }

@@ -2,6 +2,7 @@
 //! scenarios and (later) the environments. It owns the model (full or reduced), the integrator
 //! state, the ZOH currents and fault mode, and per-TDB statistics.
 
+use super::free_flight::{FreeFlight, FreeFlightModel};
 use super::hht::{Hht, HhtState, LocalForces};
 use super::options::{ModelKind, SimOptions};
 use super::reduction::craig_bampton;
@@ -121,6 +122,8 @@ pub struct SimSnapshot {
     diverged: Option<String>,
     spin: f64,
     unbalance: Option<Unbalance>,
+    #[serde(default)]
+    free_periods: u64,
 }
 
 /// The model data of a [`Simulation`] that no step, restart or fault changes: shared
@@ -161,6 +164,10 @@ pub struct Simulation {
     /// TDB displacements and velocities (preallocated, 2 per TDB).
     tdb_u: DVector<f64>,
     tdb_w: DVector<f64>,
+    /// Exact period map out of contact at the current spin (built on first use).
+    free_flight: Option<Box<FreeFlight>>,
+    /// Control periods integrated by the free-flight map.
+    free_periods: u64,
     time: f64,
     currents: Vec<f64>,
     fault: FaultMode,
@@ -240,6 +247,8 @@ impl Simulation {
             f_local: DVector::zeros(n_local),
             tdb_u: DVector::zeros(n_tdb_dofs),
             tdb_w: DVector::zeros(n_tdb_dofs),
+            free_flight: None,
+            free_periods: 0,
             time: 0.0,
             currents,
             fault,
@@ -386,6 +395,7 @@ impl Simulation {
             diverged: self.diverged.clone(),
             spin: self.options.spin,
             unbalance: self.unbalance,
+            free_periods: self.free_periods,
         }
     }
 
@@ -409,6 +419,7 @@ impl Simulation {
         self.rng = s.rng;
         self.level = s.level;
         self.steps = s.steps;
+        self.free_periods = s.free_periods;
         self.diverged = s.diverged;
         self.refresh_tdb_forces();
         Ok(())
@@ -436,7 +447,9 @@ impl Simulation {
         if let Some(e) = &self.diverged {
             return Err(SimError::Diverged(e.clone()));
         }
-        let result = match self.options.model {
+        let model = self.options.model;
+        let result = match model {
+            ModelKind::Reduced { .. } if self.free_period() => Ok(()),
             ModelKind::Reduced { substeps, .. } => {
                 let h = self.options.control_period / substeps as f64;
                 let t0 = self.time;
@@ -450,6 +463,63 @@ impl Simulation {
             return Err(SimError::Diverged(message));
         }
         Ok(())
+    }
+
+    /// Integrates this control period with the exact free-flight map if that is enabled, the
+    /// AMBs are linear and powered and the TDBs stay clear ([`super::free_flight`]). Returns
+    /// false (nothing changed) otherwise.
+    fn free_period(&mut self) -> bool {
+        if !(self.options.free_flight && self.fault == FaultMode::None && self.options.amb_model == AmbForceModel::Linear) {
+            return false;
+        }
+        let (spin, period) = (self.options.spin, self.options.control_period);
+        if !self.free_flight.as_ref().is_some_and(|f| f.matches(spin, period)) {
+            self.free_flight = self.build_free_flight().map(Box::new);
+        }
+        let Some(map) = self.free_flight.as_mut() else { return false };
+        let w = match (self.unbalance, self.shared.local.unbalance) {
+            (Some(u), Some(_)) => {
+                let (amplitude, angle) = (u.magnitude * spin * spin, spin * self.time + u.phase);
+                [amplitude * angle.cos(), amplitude * angle.sin()]
+            }
+            _ => [0.0, 0.0],
+        };
+        let Some((q, v)) = map.advance(&self.state.q, &self.state.v, w, &self.currents) else { return false };
+        let (q, v) = (DVector::from_column_slice(q), DVector::from_column_slice(v));
+        self.time += period;
+        self.steps += 1;
+        self.free_periods += 1;
+        self.set_state(q, v);
+        // Zero TDB forces: statistics re-arm exactly as after an HHT step out of contact.
+        for (i, f) in self.last_forces.iter().enumerate() {
+            self.stats[i].update(f, self.options.impact_threshold);
+        }
+        true
+    }
+
+    fn build_free_flight(&self) -> Option<FreeFlight> {
+        let shared = &*self.shared;
+        let (st, layout) = (&shared.structure, &shared.local);
+        let amb_force_rows = DMatrix::from_fn(self.currents.len(), st.n(), |k, j| {
+            st.local[(layout.amb + k, j)] * shared.rotor.ambs[k / 2].current_stiffness
+        });
+        let n_tdb = 2 * shared.rotor.tdbs.len();
+        let model = FreeFlightModel {
+            mass: &st.mass,
+            damping: self.hht.damping(),
+            stiffness: &shared.stiffness[fault_index(FaultMode::None)],
+            gravity: &st.gravity,
+            amb_force_rows,
+            unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
+            p_tdb: st.local.rows(layout.tdb, n_tdb).into_owned(),
+            clearance: shared.rotor.tdbs.iter().map(|t| t.clearance).collect(),
+        };
+        FreeFlight::new(&model, self.options.spin, self.options.control_period)
+    }
+
+    /// Control periods integrated by the exact free-flight map so far (the rest used HHT).
+    pub fn free_periods(&self) -> u64 {
+        self.free_periods
     }
 
     /// One step to `t_end` of length h; updates statistics and checks divergence. If the
@@ -579,7 +649,7 @@ impl Simulation {
         let s = &self.state;
         let own_vectors = s.q.len() + s.v.len() + s.a.len() + s.q.len() + s.nonlinear_forces.len()
             + self.f_local.len() + self.tdb_u.len() + self.tdb_w.len() + self.currents.len();
-        let own = own_vectors * f + self.hht.own_heap_bytes()
+        let own = own_vectors * f + self.hht.own_heap_bytes() + self.free_flight.as_ref().map_or(0, |m| m.heap_bytes())
             + self.stats.len() * std::mem::size_of::<TdbStats>() + self.last_forces.len() * std::mem::size_of::<TdbForce>();
         let st = &self.shared.structure;
         let structure = st.mass.len() + st.stiffness.len() + st.base_damping.len() + st.gyroscopic.len() + st.gravity.len()
