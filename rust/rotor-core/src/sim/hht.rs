@@ -273,14 +273,31 @@ impl Hht {
         f_local: &DVector<f64>,
         forces: &dyn LocalForces,
     ) -> Result<StepReport, RotorError> {
-        self.ensure_matrices(h);
-        let model = &*self.model;
+        step_kernel(self, state, h, constant, f_local, forces)
+    }
+}
+
+/// The body of [`Hht::step`], compiled for AVX-512 and AVX2+FMA besides the baseline target and
+/// dispatched at run time (the n × n mat-vecs vectorise 4–8 wide instead of 2). Only the
+/// instruction selection differs: Rust never contracts or reassociates floating-point
+/// operations, so every version computes the same bits.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn step_kernel(
+    this: &mut Hht,
+    state: &mut HhtState,
+    h: f64,
+    constant: &DVector<f64>,
+    f_local: &DVector<f64>,
+    forces: &dyn LocalForces,
+) -> Result<StepReport, RotorError> {
+        this.ensure_matrices(h);
+        let model = &*this.model;
         let (alpha, beta, gamma) = (model.params.alpha, model.beta, model.gamma);
         let c = 1.0 + alpha;
         let kw = gamma / (beta * h);
         let (tol, max_it) = (model.params.newton_tolerance, model.params.max_newton_iterations);
-        let m = &self.cache[&h.to_bits()];
-        let ws = &mut self.work;
+        let m = &this.cache[&h.to_bits()];
+        let ws = &mut this.work;
         // Predictors q̃ = q + h v + (½ − β) h² a, ṽ = v + (1 − γ) h a.
         ws.q_pred.copy_from(&state.q);
         ws.q_pred.axpy(h, &state.v, 1.0);
@@ -291,7 +308,7 @@ impl Hht {
         ws.tmp.copy_from(&ws.v_pred);
         ws.tmp.axpy(kw, &ws.q_pred, -1.0);
         ws.rhs.gemv(1.0 / (beta * h * h), &model.mass, &ws.q_pred, 0.0);
-        ws.rhs.gemv(c, &self.damping, &ws.tmp, 1.0);
+        ws.rhs.gemv(c, &this.damping, &ws.tmp, 1.0);
         ws.rhs.axpy(c, constant, 1.0);
         ws.rhs.gemv_tr(c, &model.p, f_local, 1.0);
         ws.rhs.axpy(alpha, &state.memory, 1.0);
@@ -372,7 +389,7 @@ impl Hht {
             return Err(RotorError::Numerical { what: "time integration", detail: "non-finite state".into() });
         }
         // Zienkiewicz–Xie error estimate on the local DoFs.
-        let local_error = if self.estimate_error {
+        let local_error = if this.estimate_error {
             ws.tmp.copy_from(&ws.a1);
             ws.tmp.axpy(-1.0, &state.a, 1.0);
             ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &model.p, &ws.tmp, 0.0);
@@ -392,7 +409,6 @@ impl Hht {
         state.nonlinear_forces.extend_from_slice(ws.f.as_slice());
         Ok(StepReport { newton_iterations: iterations, local_error })
     }
-}
 
 impl HhtState {
     /// A zero state of dimension n (replaced by [`Hht::initial_state`] before use).
