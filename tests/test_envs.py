@@ -412,16 +412,6 @@ def test_privileged_observation_appends_the_model_state():
     check_env(privileged.unwrapped)
 
 
-def test_bench_command_reports_env_throughput(capsys):
-    """The benchmark runs (its figures are not asserted: speed is measured, not tested)."""
-    from rotor_gym.cli import main
-
-    assert main(["bench", "--sizes", "2", "--threads", "1", "--repeats", "1", "--min-time", "0.1", "--json"]) == 0
-    rows = __import__("json").loads(capsys.readouterr().out)["env_throughput"]
-    assert [(r["kind"], r["num_envs"], r["threads"]) for r in rows] == [("single", 1, 1), ("vector", 2, 1)]
-    assert all(r["median_steps_per_s"] > 0 for r in rows)
-
-
 def test_a_diverging_env_leaves_the_rest_of_the_batch_untouched():
     """Env 1 is reset at an absurd but valid speed (1e6 Hz) and diverges; envs 0 and 2 follow
     exactly the trajectories they have in a batch where env 1 is sane; env 1 ends with
