@@ -2,12 +2,15 @@
 //!
 //! * `contact_force/{out_of_contact,in_contact}`: one [`tdb_force`] evaluation (TDB-CD1).
 //! * `rhs_step/{free,contact}`: one HHT-α integration step of the reduced model (32 modes):
-//!   `Simulation::step()` with control period 1e-5 s and 1 substep, 50 Hz, the rotor file's
-//!   unbalance. Free: levitated on the static currents (`levitate_static`), no TDB touching.
+//!   `Simulation::step()` with control period 1e-5 s, 1 substep and `free_flight: false` (so the
+//!   exact free-flight map does not replace the step), 50 Hz, the rotor file's unbalance.
+//!   Free: levitated on the static currents (`levitate_static`), no TDB touching.
 //!   Contact: `rest_on_tdbs` (power off), then spun: every TDB carries load at every step while
 //!   the journals slide (ω R ≈ 24 m/s).
 //! * `control_period/reduced_default`: one `Simulation::step()` of the default reduced model
-//!   (`SimOptions::for_rotor`: 1e-4 s, 10 substeps) at 50 Hz, levitated on fixed static currents.
+//!   (`SimOptions::for_rotor`: 1e-4 s, 10 substeps, `free_flight: true`) at 50 Hz, levitated on
+//!   fixed static currents: every period goes through the exact free-flight map (checked).
+//! * `control_period/reduced_hht`: the same with `free_flight: false`: 10 HHT substeps.
 //! * `control_period/env_drop_1ms`: one `Batch::step` of a batch of one Drop environment with a
 //!   1 ms control period (100 substeps of 10 µs) and zero actions, rotor bouncing on the TDBs
 //!   after the power loss (see [`env_batch`]).
@@ -97,6 +100,7 @@ fn single_step_sim(rotor: &Rotor) -> Simulation {
         spin: SPIN,
         control_period: 1e-5,
         model: ModelKind::Reduced { modes: 32, substeps: 1 },
+        free_flight: false,
         ..SimOptions::for_rotor(rotor)
     };
     Simulation::new(rotor, options).expect("simulation")
@@ -122,7 +126,7 @@ fn rhs_step(c: &mut Criterion) {
     let rotor = paper();
     let mut free = single_step_sim(&rotor);
     free.levitate_static().expect("levitate");
-    let free = validated(free, 1, CHUNK, "rhs_step/free", |s| max_tdb_force(s) == 0.0);
+    let free = validated(free, 1, CHUNK, "rhs_step/free", |s| max_tdb_force(s) == 0.0 && s.free_periods() == 0);
     let mut contact = single_step_sim(&rotor);
     contact.rest_on_tdbs().expect("rest on TDBs");
     let contact = validated(contact, 100, CHUNK, "rhs_step/contact", |s| min_tdb_force(s) > 0.0);
@@ -150,6 +154,7 @@ fn env_batch(rotor: &Rotor) -> Batch {
         control_period: 1e-3,
         substeps: 100,
         modes: 32,
+        free_flight: true,
         settle_time: 0.01,
         power_loss_in_reset: true,
         residual_scale: 0.2,
@@ -186,14 +191,20 @@ fn env_batch(rotor: &Rotor) -> Batch {
 }
 
 fn control_period(c: &mut Criterion) {
-    const CHUNK: u64 = 100; // 10 ms per clone
+    const CHUNK: u64 = 50; // 5 ms per clone (the free-flight map needs the rotor within c/2)
     const ENV_CHUNK: u64 = 40; // 40 ms per clone
     let rotor = paper();
-    let mut sim = Simulation::new(&rotor, SimOptions { spin: SPIN, ..SimOptions::for_rotor(&rotor) }).expect("simulation");
-    assert_eq!(sim.options().model, ModelKind::REDUCED);
-    assert_eq!(sim.options().control_period, 1e-4);
-    sim.levitate_static().expect("levitate");
-    let reduced = validated(sim, 1, CHUNK, "control_period/reduced_default", |s| max_tdb_force(s) == 0.0);
+    let levitated = |free_flight: bool| {
+        let mut sim = Simulation::new(&rotor, SimOptions { spin: SPIN, free_flight, ..SimOptions::for_rotor(&rotor) }).expect("simulation");
+        assert_eq!(sim.options().model, ModelKind::REDUCED);
+        assert_eq!(sim.options().control_period, 1e-4);
+        sim.levitate_static().expect("levitate");
+        sim
+    };
+    assert!(SimOptions::for_rotor(&rotor).free_flight, "the default uses the free-flight map");
+    // Every period of the chunk through the free-flight map (one count per period).
+    let reduced = validated(levitated(true), 1, CHUNK, "control_period/reduced_default", |s| max_tdb_force(s) == 0.0 && s.free_periods() == s.steps());
+    let reduced_hht = validated(levitated(false), 1, CHUNK, "control_period/reduced_hht", |s| max_tdb_force(s) == 0.0 && s.free_periods() == 0);
 
     let env = env_batch(&rotor);
     let actions = vec![0.0; env.n_actions()];
@@ -208,13 +219,15 @@ fn control_period(c: &mut Criterion) {
             touching += u64::from(peak > 0.0);
             max_peak = max_peak.max(peak);
         }
-        eprintln!("control_period/env_drop_1ms: {touching} of {ENV_CHUNK} steps with TDB contact (peak {max_peak:.0} N)");
+        let free = check.env(0).simulation().free_periods() - env.env(0).simulation().free_periods();
+        eprintln!("control_period/env_drop_1ms: {touching} of {ENV_CHUNK} steps with TDB contact (peak {max_peak:.0} N), {free} by the free-flight map");
         assert!(2 * touching > ENV_CHUNK, "the measured env steps must be mostly in contact");
     }
 
     let mut g = c.benchmark_group("control_period");
     g.warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(10)).sample_size(30);
     g.bench_function("reduced_default", |b| b.iter_custom(|iters| time_chunked(&reduced, iters, CHUNK, |s| s.step().unwrap())));
+    g.bench_function("reduced_hht", |b| b.iter_custom(|iters| time_chunked(&reduced_hht, iters, CHUNK, |s| s.step().unwrap())));
     g.bench_function("env_drop_1ms", |b| b.iter_custom(|iters| time_chunked(&env, iters, ENV_CHUNK, |e| e.step(black_box(&actions)).unwrap())));
     g.finish();
 }
