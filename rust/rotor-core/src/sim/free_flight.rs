@@ -55,6 +55,9 @@ pub struct FreeFlight {
     z: DVector<f64>,
     x1: DVector<f64>,
     p: DVector<f64>,
+    /// TDB positions at the start and the end of the period.
+    start: DVector<f64>,
+    end: DVector<f64>,
 }
 
 /// What the map needs of the model.
@@ -124,6 +127,8 @@ impl FreeFlight {
             z: DVector::zeros(dim),
             x1: DVector::zeros(2 * n),
             p: DVector::zeros((CHECKPOINTS - 1) * n_tdb),
+            start: DVector::zeros(n_tdb),
+            end: DVector::zeros(n_tdb),
         })
     }
 
@@ -149,8 +154,9 @@ impl FreeFlight {
         self.x1.gemv(1.0, &self.phi, z, 0.0);
         self.p.gemv(1.0, &self.checkpoints, z, 0.0);
         let n_tdb = self.p_tdb.nrows();
-        let start = &self.p_tdb * q;
-        let end = &self.p_tdb * self.x1.rows(0, n);
+        self.start.gemv(1.0, &self.p_tdb, q, 0.0);
+        self.end.gemv(1.0, &self.p_tdb, &self.x1.rows(0, n), 0.0);
+        let (start, end) = (&self.start, &self.end);
         // Checkpoint positions 0, 1, …, K (start, interior, end), 2 per TDB.
         let at = |k: usize, j: usize| -> f64 {
             match k {
@@ -159,23 +165,25 @@ impl FreeFlight {
                 k => self.p[(k - 1) * n_tdb + j],
             }
         };
-        let mut largest_radius = vec![0.0f64; n_tdb / 2];
-        let mut largest_move = vec![0.0f64; n_tdb / 2];
-        for k in 0..=CHECKPOINTS {
-            for t in 0..n_tdb / 2 {
+        // Per TDB: largest radius and largest move between consecutive checkpoints.
+        for t in 0..n_tdb / 2 {
+            let (mut largest_radius, mut largest_move) = (0.0f64, 0.0f64);
+            for k in 0..=CHECKPOINTS {
                 let (x, y) = (at(k, 2 * t), at(k, 2 * t + 1));
                 if !(x.is_finite() && y.is_finite()) {
                     return None;
                 }
-                largest_radius[t] = largest_radius[t].max(x.hypot(y));
+                largest_radius = largest_radius.max(x.hypot(y));
                 if k > 0 {
                     let step = (x - at(k - 1, 2 * t)).hypot(y - at(k - 1, 2 * t + 1));
-                    largest_move[t] = largest_move[t].max(step);
+                    largest_move = largest_move.max(step);
                 }
             }
+            if !(largest_radius + largest_move < MARGIN * self.clearance[t]) {
+                return None;
+            }
         }
-        let clear = (0..n_tdb / 2).all(|t| largest_radius[t] + largest_move[t] < MARGIN * self.clearance[t]);
-        if !clear || !self.x1.iter().all(|v| v.is_finite()) {
+        if !self.x1.iter().all(|v| v.is_finite()) {
             return None;
         }
         let x = self.x1.as_slice();
@@ -184,7 +192,8 @@ impl FreeFlight {
 
     /// Heap bytes of the map and its buffers.
     pub fn heap_bytes(&self) -> usize {
-        (self.phi.len() + self.checkpoints.len() + self.p_tdb.len() + self.z.len() + self.x1.len() + self.p.len()) * std::mem::size_of::<f64>()
+        (self.phi.len() + self.checkpoints.len() + self.p_tdb.len() + self.z.len() + self.x1.len() + self.p.len() + self.start.len() + self.end.len())
+            * std::mem::size_of::<f64>()
             + self.clearance.len() * std::mem::size_of::<f64>()
     }
 }

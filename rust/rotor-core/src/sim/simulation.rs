@@ -615,8 +615,8 @@ impl Simulation {
         let first = shared.local.tdb;
         for k in 0..self.tdb_u.len() {
             let row = p.row(first + k);
-            self.tdb_u[k] = row.dot(&self.state.q.transpose());
-            self.tdb_w[k] = row.dot(&self.state.v.transpose());
+            self.tdb_u[k] = row.tr_dot(&self.state.q);
+            self.tdb_w[k] = row.tr_dot(&self.state.v);
         }
         for (i, t) in shared.rotor.tdbs.iter().enumerate() {
             let (u, w) = (&self.tdb_u, &self.tdb_w);
