@@ -107,6 +107,8 @@ class Settings:
     big_batch: int = 1024  # from this num_envs on, at most big_batch_repeats windows
     big_batch_repeats: int = 2
     episode_min_time: float = 1.5  # s per window of the episodes workload
+    episode_sizes: tuple[int, ...] = (64,)  # make_vec sizes also run on the episodes workload
+    episode_vector_steps: int = 601  # two 300-step episodes plus their NEXT_STEP autoreset steps
     drop_duration: float = 0.5
     drop_repeats: int = 3
     numpy_window: float = 0.03
@@ -122,6 +124,7 @@ class Settings:
     def quick_run(cls, **overrides: Any) -> "Settings":
         """A smoke version of every section (seconds, not minutes; the figures are not meaningful)."""
         base = dict(sizes=(1, 4), repeats=1, min_time=0.05, min_steps=2, big_batch_repeats=1, episode_min_time=0.1,
+                    episode_sizes=(4,), episode_vector_steps=3,
                     drop_duration=0.02, drop_repeats=1, numpy_window=0.003, numpy_repeats=1, memory_envs=32,
                     memory_steps=2, flops_envs=4, matmul_size=256, matmul_repeats=3, quick=True)
         return cls(**{**base, **overrides})
@@ -312,33 +315,37 @@ def env_throughput(s: Settings, kind: str, num_envs: int, threads: int, workload
     ``gymnasium.make``) or of ``make_vec`` (``kind="vector"``) on ``workload``."""
     levitated = workload == "levitated"
     n = num_envs if kind == "vector" else 1
-    repeats = s.repeats_for(n)
+    # A vector batch on the episodes workload runs whole episodes (all envs reset together): one
+    # window of episode_vector_steps, so that resets and levitated stretches are both in it.
+    vector_episodes = kind == "vector" and not levitated
+    repeats = 1 if vector_episodes else s.repeats_for(n)
+    min_steps = s.episode_vector_steps if vector_episodes else s.min_steps
     spec = {"env_id": s.env_id, "kind": kind, "num_envs": n, "env_kwargs": env_kwargs or {},
             "max_episode_steps": NO_TRUNCATION if levitated else None,
             "reset_options": LEVITATED_RESET[s.env_id] if levitated else None,
-            "warmup_steps": 5 if n <= 64 else 1, "repeats": repeats,
-            "min_time": s.min_time if levitated else s.episode_min_time, "min_steps": s.min_steps}
+            "warmup_steps": 0 if vector_episodes else 5 if n <= 64 else 1, "repeats": repeats,
+            "min_time": s.min_time if levitated else 0.0 if vector_episodes else s.episode_min_time, "min_steps": min_steps}
     windows = run_worker(_ENV_WORKER, spec, threads)
     rates = [w["env_steps"] / w["wall_s"] for w in windows]
     steps = sum(w["env_steps"] for w in windows)
     return {"kind": kind, "workload": workload, "num_envs": n, "threads": threads, "env_kwargs": env_kwargs or {},
-            "repeats": repeats, "window_min_s": spec["min_time"], "window_min_vector_steps": s.min_steps,
+            "repeats": repeats, "window_min_s": spec["min_time"], "window_min_vector_steps": min_steps,
             "median_steps_per_s": _median(rates), "rates": rates, "env_steps": steps,
             "simulated_s_per_env_step": sum(w["simulated_s"] for w in windows) / steps}
 
 
 def thread_scaling(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per batch size, each thread count's rate against the lowest thread count's."""
-    by_size: dict[int, dict[int, float]] = {}
+    by_size: dict[tuple[str, int], dict[int, float]] = {}
     for r in rows:
         if r["kind"] == "vector":
-            by_size.setdefault(r["num_envs"], {})[r["threads"]] = r["median_steps_per_s"]
+            by_size.setdefault((r["workload"], r["num_envs"]), {})[r["threads"]] = r["median_steps_per_s"]
     out = []
-    for n, rates in by_size.items():
+    for (workload, n), rates in by_size.items():
         base = min(rates)
         for t, rate in sorted(rates.items()):
             if t != base:
-                out.append({"num_envs": n, "threads": t, "steps_per_s": rate,
+                out.append({"workload": workload, "num_envs": n, "threads": t, "steps_per_s": rate,
                             "baseline": {"threads": base, "steps_per_s": rates[base]}, "ratio": rate / rates[base]})
     return out
 
@@ -347,13 +354,15 @@ def env_section(s: Settings) -> dict[str, Any]:
     rows = [env_throughput(s, "single", 1, min(s.threads), "levitated"),
             env_throughput(s, "single", 1, min(s.threads), "episodes")]
     rows += [env_throughput(s, "vector", n, t) for n in s.sizes for t in s.threads]
+    rows += [env_throughput(s, "vector", n, t, "episodes") for n in s.episode_sizes for t in s.threads]
     return {"env_id": s.env_id, "action_mode": "residual", "actions": "zero",
             "workloads": {"levitated": f"reset(options={json.dumps(LEVITATED_RESET[s.env_id])}), no truncation in the "
                                        "windows: power on, no unbalance (RotorDrop-v0: levitated from the first step, every "
                                        "env-step a 1 ms control period out of contact; RotorLevitate-v0: the lift off the "
                                        "TDBs comes first)",
                           "episodes": "registered defaults: 300-step episodes, resets (settle + 20-200 ms drop) "
-                                      "inside the windows"},
+                                      "inside the windows; make_vec: one window of two whole episodes of every env "
+                                      "(episode_vector_steps vector steps, autoresets included)"},
             "rows": rows, "thread_scaling": thread_scaling(rows)}
 
 
@@ -684,13 +693,13 @@ def format_tables(r: dict[str, Any]) -> str:
           m["python"], m["numpy"], m["rotor_gym"], m["date"]]]))
     e = r["env_throughput"]
     if "rows" in e:
-        ratio = {(x["num_envs"], x["threads"]): x for x in e["thread_scaling"]}
+        ratio = {(x["workload"], x["num_envs"], x["threads"]): x for x in e["thread_scaling"]}
         rows = []
         for x in e["rows"]:
             what = "gymnasium.make (single)" if x["kind"] == "single" else "make_vec (native)"
-            scale = ratio.get((x["num_envs"], x["threads"])) if x["kind"] == "vector" else None
+            scale = ratio.get((x["workload"], x["num_envs"], x["threads"])) if x["kind"] == "vector" else None
             rows.append([what, x["workload"], x["num_envs"], x["threads"], f"{x['median_steps_per_s']:,.0f}",
-                         f"{x['repeats']} x >= {x['window_min_s']:g} s",
+                         f"{x['repeats']} x >= {x['window_min_s']:g} s" if x["window_min_s"] else f"{x['window_min_vector_steps']} steps",
                          f"{scale['ratio']:.2f}x of {scale['baseline']['threads']} thread" if scale else ""])
         out.append(f"## Environment throughput ({e['env_id']}, residual, zero actions)\n\n" + _table(
             ["what", "workload", "num_envs", "threads", "env-steps/s (median)", "windows", "thread ratio"], rows)
