@@ -69,6 +69,9 @@ REALTIME_TARGET = 100.0  # reduced-model paper drop, x faster than real time (RE
 PEAK_FORCE_TOLERANCE = 0.02  # reduced vs full model, relative, every TDB
 NUMPY_SPEEDUP_TARGET = 300.0  # Rust vs the NumPy/SciPy re-implementation
 MEMORY_TARGET_BYTES = 16 * 1024  # per env
+THROUGHPUT_TARGET = 500_000.0  # env-steps/s of make_vec(THROUGHPUT_TARGET_ENVS) on 2 threads
+THROUGHPUT_TARGET_ENVS = 256
+THREAD_SCALING_TARGET = 1.8  # 2 threads vs 1 at THROUGHPUT_TARGET_ENVS
 
 #: The paper drop scenario.
 DROP_ROTOR = "paper"
@@ -624,6 +627,15 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         met = measured >= target if comparison == ">=" else measured <= target
         out.append({"name": name, "measured": measured, "comparison": comparison, "target": target, "unit": unit, "met": met})
 
+    env = results.get("env_throughput", {})
+    for r in env.get("rows", []):
+        if r["kind"] == "vector" and r["num_envs"] == THROUGHPUT_TARGET_ENVS and r["threads"] == 2:
+            add(f"make_vec {r['num_envs']} on 2 threads, {r['workload']} workload", r["median_steps_per_s"], ">=",
+                THROUGHPUT_TARGET, "env-steps/s")
+    for x in env.get("thread_scaling", []):
+        if x["num_envs"] == THROUGHPUT_TARGET_ENVS and x["threads"] == 2 and x["baseline"]["threads"] == 1:
+            add(f"make_vec {x['num_envs']}, 2 threads vs 1, {x['workload']} workload", x["ratio"], ">=",
+                THREAD_SCALING_TARGET, "x")
     if "runs" in results.get("drop_realtime", {}):
         for r in results["drop_realtime"]["runs"]:
             if r["model"] == "reduced":

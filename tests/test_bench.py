@@ -104,7 +104,8 @@ def test_quick_json_has_every_section_and_key(report):
         [(p, *c) for p in flops["per_env_step"] for c in cases]
 
     names = [t["name"] for t in report["targets"]]
-    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 3
+    # Throughput targets need a 256-env, 2-thread row, which the quick run does not have.
+    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 3 + 2 * (256 in sizes and 2 in threads)
     assert all(isinstance(t["met"], bool) and t["comparison"] in (">=", "<=") for t in report["targets"])
 
 

@@ -27,7 +27,7 @@
 //! and numerical damping; the switch between the two is per control period and deterministic.
 //!
 //! Cost: building the map is one 𝒩³ exponential plus log₂K products (𝒩 = 2n + 3 + 2 n_amb), once
-//! per episode (spin) — ≈ 10 ms for the `paper` reduced model; a free period is one
+//! per episode (spin) — ≈ 2.5 ms for the `paper` reduced model; a free period is one
 //! 2n × 𝒩 mat-vec plus (K − 1) small ones, instead of `substeps` HHT steps.
 
 use nalgebra::{DMatrix, DVector};

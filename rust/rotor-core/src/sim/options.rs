@@ -51,7 +51,7 @@ pub struct SimOptions {
     pub divergence_penetration: f64,
     /// Reduced model, linear AMBs, fault mode none: integrate a control period that stays clear
     /// of the TDBs with its exact discretisation ([`super::free_flight`]) instead of HHT
-    /// substeps. Default true. Costs ≈ 140 KB per simulation for the period map.
+    /// substeps. Default true. Costs ≈ 145 KiB per simulation for the period map.
     pub free_flight: bool,
 }
 
