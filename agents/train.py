@@ -10,18 +10,26 @@ throughput), ``monitor.csv`` (training episodes), ``evaluations.npz`` and ``eval
 final ``model.zip``. Hyperparameters: ``agents/hyperparams/<algo>.yml``, keyed by env id.
 
 Threads: the env batch runs on rayon threads (``RAYON_NUM_THREADS``, default all cores); torch
-is limited to ``--torch-threads`` (default 1), which suits a 2-core machine.
+is limited to ``--torch-threads`` (default 1), which suits a 2-core machine; BLAS to 1 thread
+unless ``OPENBLAS_NUM_THREADS`` / ``OMP_NUM_THREADS`` are set.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
 from pathlib import Path
 from typing import Any
+
+# NumPy's and SciPy's OpenBLAS pools would otherwise spin on the cores the env batch needs (after
+# the LQR design they took ~15 % of the CPU in a profile, docs/performance.md); set before NumPy
+# is imported, and only if the user has not chosen.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))

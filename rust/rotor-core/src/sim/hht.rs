@@ -290,129 +290,129 @@ fn step_kernel(
     f_local: &DVector<f64>,
     forces: &dyn LocalForces,
 ) -> Result<StepReport, RotorError> {
-        this.ensure_matrices(h);
-        let model = &*this.model;
-        let (alpha, beta, gamma) = (model.params.alpha, model.beta, model.gamma);
-        let c = 1.0 + alpha;
-        let kw = gamma / (beta * h);
-        let (tol, max_it) = (model.params.newton_tolerance, model.params.max_newton_iterations);
-        let m = &this.cache[&h.to_bits()];
-        let ws = &mut this.work;
-        // Predictors q̃ = q + h v + (½ − β) h² a, ṽ = v + (1 − γ) h a.
-        ws.q_pred.copy_from(&state.q);
-        ws.q_pred.axpy(h, &state.v, 1.0);
-        ws.q_pred.axpy((0.5 - beta) * h * h, &state.a, 1.0);
-        ws.v_pred.copy_from(&state.v);
-        ws.v_pred.axpy((1.0 - gamma) * h, &state.a, 1.0);
-        // r = M q̃/(βh²) + c D (kw q̃ − ṽ) + c (g + Pᵀ f_local) + α (D v + K q − f)₀.
-        ws.tmp.copy_from(&ws.v_pred);
-        ws.tmp.axpy(kw, &ws.q_pred, -1.0);
-        ws.rhs.gemv(1.0 / (beta * h * h), &model.mass, &ws.q_pred, 0.0);
-        ws.rhs.gemv(c, &this.damping, &ws.tmp, 1.0);
-        ws.rhs.axpy(c, constant, 1.0);
-        ws.rhs.gemv_tr(c, &model.p, f_local, 1.0);
-        ws.rhs.axpy(alpha, &state.memory, 1.0);
-        ws.q1.gemv(1.0, &m.s_inv, &ws.rhs, 0.0); // q⁰
-        let n_nl = model.pn.nrows();
-        let mut iterations = 0;
-        if n_nl > 0 {
-            ws.u_pred.gemv(1.0, &model.pn, &ws.q_pred, 0.0);
-            ws.w_pred.gemv(1.0, &model.pn, &ws.v_pred, 0.0);
-            ws.u0.gemv(1.0, &model.pn, &ws.q1, 0.0);
-            ws.u.copy_from(&ws.u0);
-            let velocities = |u: &DVector<f64>, u_pred: &DVector<f64>, w_pred: &DVector<f64>, w: &mut DVector<f64>| {
-                w.copy_from(w_pred);
-                w.axpy(kw, u, 1.0);
-                w.axpy(-kw, u_pred, 1.0);
-            };
+    this.ensure_matrices(h);
+    let model = &*this.model;
+    let (alpha, beta, gamma) = (model.params.alpha, model.beta, model.gamma);
+    let c = 1.0 + alpha;
+    let kw = gamma / (beta * h);
+    let (tol, max_it) = (model.params.newton_tolerance, model.params.max_newton_iterations);
+    let m = &this.cache[&h.to_bits()];
+    let ws = &mut this.work;
+    // Predictors q̃ = q + h v + (½ − β) h² a, ṽ = v + (1 − γ) h a.
+    ws.q_pred.copy_from(&state.q);
+    ws.q_pred.axpy(h, &state.v, 1.0);
+    ws.q_pred.axpy((0.5 - beta) * h * h, &state.a, 1.0);
+    ws.v_pred.copy_from(&state.v);
+    ws.v_pred.axpy((1.0 - gamma) * h, &state.a, 1.0);
+    // r = M q̃/(βh²) + c D (kw q̃ − ṽ) + c (g + Pᵀ f_local) + α (D v + K q − f)₀.
+    ws.tmp.copy_from(&ws.v_pred);
+    ws.tmp.axpy(kw, &ws.q_pred, -1.0);
+    ws.rhs.gemv(1.0 / (beta * h * h), &model.mass, &ws.q_pred, 0.0);
+    ws.rhs.gemv(c, &this.damping, &ws.tmp, 1.0);
+    ws.rhs.axpy(c, constant, 1.0);
+    ws.rhs.gemv_tr(c, &model.p, f_local, 1.0);
+    ws.rhs.axpy(alpha, &state.memory, 1.0);
+    ws.q1.gemv(1.0, &m.s_inv, &ws.rhs, 0.0); // q⁰
+    let n_nl = model.pn.nrows();
+    let mut iterations = 0;
+    if n_nl > 0 {
+        ws.u_pred.gemv(1.0, &model.pn, &ws.q_pred, 0.0);
+        ws.w_pred.gemv(1.0, &model.pn, &ws.v_pred, 0.0);
+        ws.u0.gemv(1.0, &model.pn, &ws.q1, 0.0);
+        ws.u.copy_from(&ws.u0);
+        let velocities = |u: &DVector<f64>, u_pred: &DVector<f64>, w_pred: &DVector<f64>, w: &mut DVector<f64>| {
+            w.copy_from(w_pred);
+            w.axpy(kw, u, 1.0);
+            w.axpy(-kw, u_pred, 1.0);
+        };
+        velocities(&ws.u, &ws.u_pred, &ws.w_pred, &mut ws.w);
+        forces.nonlinear(ws.u.as_slice(), ws.w.as_slice(), ws.f.as_mut_slice());
+        // Out of contact the forces vanish at the linear prediction u⁰, which then solves
+        // g(u) = u − u⁰ − c W F(u, w(u)) = 0 exactly: no Jacobian needed.
+        let mut converged = ws.f.iter().all(|&x| x == 0.0);
+        while !converged && iterations < max_it {
+            iterations += 1;
+            // g(u), and the Jacobian I − c W (∂F/∂u + kw ∂F/∂w) by forward differences.
+            ws.g.copy_from(&ws.u);
+            ws.g.axpy(-1.0, &ws.u0, 1.0);
+            ws.g.gemv(-c, &m.w, &ws.f, 1.0);
+            // F is block-diagonal in pairs (see LocalForces), so perturbing every x DoF at
+            // once and then every y DoF gives the whole Jacobian in two evaluations.
+            ws.jac.fill(0.0);
+            for parity in 0..2 {
+                ws.up.copy_from(&ws.u);
+                ws.wp.copy_from(&ws.w);
+                for j in (parity..n_nl).step_by(2) {
+                    let du = 1e-9 * (1.0 + ws.u[j].abs() * 1e3);
+                    ws.up[j] += du;
+                    ws.wp[j] += kw * du;
+                }
+                forces.nonlinear(ws.up.as_slice(), ws.wp.as_slice(), ws.fp.as_mut_slice());
+                for j in (parity..n_nl).step_by(2) {
+                    let du = ws.up[j] - ws.u[j];
+                    let block = j - j % 2;
+                    for i in block..(block + 2).min(n_nl) {
+                        ws.jac[(i, j)] = (ws.fp[i] - ws.f[i]) / du;
+                    }
+                }
+            }
+            let mut jg = &m.w * &ws.jac * (-c);
+            for i in 0..n_nl {
+                jg[(i, i)] += 1.0;
+            }
+            let delta = jg.lu().solve(&(-&ws.g)).ok_or_else(|| RotorError::Numerical {
+                what: "time integration",
+                detail: "singular Newton matrix in the contact iteration".into(),
+            })?;
+            ws.u += &delta;
             velocities(&ws.u, &ws.u_pred, &ws.w_pred, &mut ws.w);
             forces.nonlinear(ws.u.as_slice(), ws.w.as_slice(), ws.f.as_mut_slice());
-            // Out of contact the forces vanish at the linear prediction u⁰, which then solves
-            // g(u) = u − u⁰ − c W F(u, w(u)) = 0 exactly: no Jacobian needed.
-            let mut converged = ws.f.iter().all(|&x| x == 0.0);
-            while !converged && iterations < max_it {
-                iterations += 1;
-                // g(u), and the Jacobian I − c W (∂F/∂u + kw ∂F/∂w) by forward differences.
-                ws.g.copy_from(&ws.u);
-                ws.g.axpy(-1.0, &ws.u0, 1.0);
-                ws.g.gemv(-c, &m.w, &ws.f, 1.0);
-                // F is block-diagonal in pairs (see LocalForces), so perturbing every x DoF at
-                // once and then every y DoF gives the whole Jacobian in two evaluations.
-                ws.jac.fill(0.0);
-                for parity in 0..2 {
-                    ws.up.copy_from(&ws.u);
-                    ws.wp.copy_from(&ws.w);
-                    for j in (parity..n_nl).step_by(2) {
-                        let du = 1e-9 * (1.0 + ws.u[j].abs() * 1e3);
-                        ws.up[j] += du;
-                        ws.wp[j] += kw * du;
-                    }
-                    forces.nonlinear(ws.up.as_slice(), ws.wp.as_slice(), ws.fp.as_mut_slice());
-                    for j in (parity..n_nl).step_by(2) {
-                        let du = ws.up[j] - ws.u[j];
-                        let block = j - j % 2;
-                        for i in block..(block + 2).min(n_nl) {
-                            ws.jac[(i, j)] = (ws.fp[i] - ws.f[i]) / du;
-                        }
-                    }
-                }
-                let mut jg = &m.w * &ws.jac * (-c);
-                for i in 0..n_nl {
-                    jg[(i, i)] += 1.0;
-                }
-                let delta = jg.lu().solve(&(-&ws.g)).ok_or_else(|| RotorError::Numerical {
-                    what: "time integration",
-                    detail: "singular Newton matrix in the contact iteration".into(),
-                })?;
-                ws.u += &delta;
-                velocities(&ws.u, &ws.u_pred, &ws.w_pred, &mut ws.w);
-                forces.nonlinear(ws.u.as_slice(), ws.w.as_slice(), ws.f.as_mut_slice());
-                if !ws.u.iter().all(|x| x.is_finite()) {
-                    break;
-                }
-                converged = delta.amax() < tol;
+            if !ws.u.iter().all(|x| x.is_finite()) {
+                break;
             }
-            if !converged || !ws.f.iter().all(|x| x.is_finite()) {
-                return Err(RotorError::Numerical {
-                    what: "time integration",
-                    detail: format!("contact Newton iteration did not converge in {iterations} iterations (h = {h:e} s)"),
-                });
-            }
-            ws.q1.gemv(c, &m.z, &ws.f, 1.0); // q₁ = q⁰ + c Z F
+            converged = delta.amax() < tol;
         }
-        // a₁ = (q₁ − q̃)/(βh²), v₁ = ṽ + γ h a₁.
-        ws.a1.copy_from(&ws.q1);
-        ws.a1.axpy(-1.0, &ws.q_pred, 1.0);
-        ws.a1 /= beta * h * h;
-        ws.v_pred.axpy(gamma * h, &ws.a1, 1.0); // now v₁
-        if !(ws.q1.iter().all(|x| x.is_finite()) && ws.v_pred.iter().all(|x| x.is_finite())) {
-            return Err(RotorError::Numerical { what: "time integration", detail: "non-finite state".into() });
+        if !converged || !ws.f.iter().all(|x| x.is_finite()) {
+            return Err(RotorError::Numerical {
+                what: "time integration",
+                detail: format!("contact Newton iteration did not converge in {iterations} iterations (h = {h:e} s)"),
+            });
         }
-        // Zienkiewicz–Xie error estimate on the local DoFs.
-        let local_error = if this.estimate_error {
-            ws.tmp.copy_from(&ws.a1);
-            ws.tmp.axpy(-1.0, &state.a, 1.0);
-            ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &model.p, &ws.tmp, 0.0);
-            ws.local_error.amax()
-        } else {
-            0.0
-        };
-        // The step satisfies M a₁ + c m₁ − α m₀ = 0 with m = D v + K q − f, so
-        // m₁ = (α m₀ − M a₁)/c without two more n × n products.
-        ws.tmp.gemv(-1.0 / c, &model.mass, &ws.a1, 0.0);
-        ws.tmp.axpy(alpha / c, &state.memory, 1.0);
-        std::mem::swap(&mut state.q, &mut ws.q1);
-        std::mem::swap(&mut state.v, &mut ws.v_pred);
-        std::mem::swap(&mut state.a, &mut ws.a1);
-        std::mem::swap(&mut state.memory, &mut ws.tmp);
-        state.nonlinear_forces.clear();
-        state.nonlinear_forces.extend_from_slice(ws.f.as_slice());
-        Ok(StepReport { newton_iterations: iterations, local_error })
+        ws.q1.gemv(c, &m.z, &ws.f, 1.0); // q₁ = q⁰ + c Z F
     }
+    // a₁ = (q₁ − q̃)/(βh²), v₁ = ṽ + γ h a₁.
+    ws.a1.copy_from(&ws.q1);
+    ws.a1.axpy(-1.0, &ws.q_pred, 1.0);
+    ws.a1 /= beta * h * h;
+    ws.v_pred.axpy(gamma * h, &ws.a1, 1.0); // now v₁
+    if !(ws.q1.iter().all(|x| x.is_finite()) && ws.v_pred.iter().all(|x| x.is_finite())) {
+        return Err(RotorError::Numerical { what: "time integration", detail: "non-finite state".into() });
+    }
+    // Zienkiewicz–Xie error estimate on the local DoFs.
+    let local_error = if this.estimate_error {
+        ws.tmp.copy_from(&ws.a1);
+        ws.tmp.axpy(-1.0, &state.a, 1.0);
+        ws.local_error.gemv((beta - 1.0 / 6.0) * h * h, &model.p, &ws.tmp, 0.0);
+        ws.local_error.amax()
+    } else {
+        0.0
+    };
+    // The step satisfies M a₁ + c m₁ − α m₀ = 0 with m = D v + K q − f, so
+    // m₁ = (α m₀ − M a₁)/c without two more n × n products.
+    ws.tmp.gemv(-1.0 / c, &model.mass, &ws.a1, 0.0);
+    ws.tmp.axpy(alpha / c, &state.memory, 1.0);
+    std::mem::swap(&mut state.q, &mut ws.q1);
+    std::mem::swap(&mut state.v, &mut ws.v_pred);
+    std::mem::swap(&mut state.a, &mut ws.a1);
+    std::mem::swap(&mut state.memory, &mut ws.tmp);
+    state.nonlinear_forces.clear();
+    state.nonlinear_forces.extend_from_slice(ws.f.as_slice());
+    Ok(StepReport { newton_iterations: iterations, local_error })
+}
 
 impl HhtState {
-    /// A zero state of dimension n (replaced by [`Hht::initial_state`] before use).
-    pub fn placeholder(n: usize) -> Self {
-        Self { q: DVector::zeros(n), v: DVector::zeros(n), a: DVector::zeros(n), memory: DVector::zeros(n), nonlinear_forces: Vec::new() }
-    }
+/// A zero state of dimension n (replaced by [`Hht::initial_state`] before use).
+pub fn placeholder(n: usize) -> Self {
+    Self { q: DVector::zeros(n), v: DVector::zeros(n), a: DVector::zeros(n), memory: DVector::zeros(n), nonlinear_forces: Vec::new() }
+}
 }

@@ -1,0 +1,129 @@
+"""The targets with their ``met`` flags, and the results as markdown tables."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rotor_gym.bench.settings import (MEMORY_TARGET_BYTES, NUMPY_SPEEDUP_TARGET, PEAK_FORCE_TOLERANCE, REALTIME_TARGET,
+                                     THREAD_SCALING_TARGET, THROUGHPUT_TARGET, THROUGHPUT_TARGET_ENVS)
+
+
+def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
+    """Each target with its measured value and whether it is met (sections that ran)."""
+    out = []
+
+    def add(name: str, measured: float, comparison: str, target: float, unit: str) -> None:
+        met = measured >= target if comparison == ">=" else measured <= target
+        out.append({"name": name, "measured": measured, "comparison": comparison, "target": target, "unit": unit, "met": met})
+
+    env = results.get("env_throughput", {})
+    for r in env.get("rows", []):
+        if r["kind"] == "vector" and r["num_envs"] == THROUGHPUT_TARGET_ENVS and r["threads"] == 2:
+            add(f"make_vec {r['num_envs']} on 2 threads, {r['workload']} workload", r["median_steps_per_s"], ">=",
+                THROUGHPUT_TARGET, "env-steps/s")
+    for x in env.get("thread_scaling", []):
+        if x["num_envs"] == THROUGHPUT_TARGET_ENVS and x["threads"] == 2 and x["baseline"]["threads"] == 1:
+            add(f"make_vec {x['num_envs']}, 2 threads vs 1, {x['workload']} workload", x["ratio"], ">=",
+                THREAD_SCALING_TARGET, "x")
+    if "runs" in results.get("drop_realtime", {}):
+        for r in results["drop_realtime"]["runs"]:
+            if r["model"] == "reduced":
+                add(f"drop real-time factor, {r['label']}", r["realtime_factor"], ">=", REALTIME_TARGET, "x real time")
+                add(f"peak TDB force vs full, {r['label']}", r["max_abs_peak_deviation"], "<=", PEAK_FORCE_TOLERANCE,
+                    "relative")
+    if "rust_speedup_vs_numpy" in results.get("numpy_crosscheck", {}):
+        add("Rust speed vs NumPy/SciPy", results["numpy_crosscheck"]["rust_speedup_vs_numpy"], ">=", NUMPY_SPEEDUP_TARGET, "x")
+    if "accounted" in results.get("memory", {}):
+        m = results["memory"]
+        add("memory per env, accounted heap", m["accounted"]["per_env_bytes"] / 1024, "<=", MEMORY_TARGET_BYTES / 1024, "KiB")
+        add("memory per env, measured RSS", m["measured_rss"]["per_env_bytes"] / 1024, "<=", MEMORY_TARGET_BYTES / 1024, "KiB")
+    return out
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _kn(forces: dict[str, float]) -> str:
+    return " / ".join(f"{f / 1e3:.2f}" for f in forces.values())
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def format_tables(r: dict[str, Any]) -> str:
+    """The results as markdown tables (one per section)."""
+    out = []
+    m = r["machine"]
+    out.append("## Machine\n\n" + _table(
+        ["CPU", "cores (physical / logical)", "load average start -> end (1/5/15 min)", "Python", "NumPy", "rotor_gym", "date"],
+        [[m["cpu"], f"{m['physical_cores']} / {m['logical_cpus']}",
+          " ".join(f"{x:.2f}" for x in m["load_average_start"]) + " -> " + " ".join(f"{x:.2f}" for x in m["load_average_end"]),
+          m["python"], m["numpy"], m["rotor_gym"], m["date"]]]))
+    e = r["env_throughput"]
+    if "rows" in e:
+        ratio = {(x["workload"], x["num_envs"], x["threads"]): x for x in e["thread_scaling"]}
+        rows = []
+        for x in e["rows"]:
+            what = "gymnasium.make (single)" if x["kind"] == "single" else "make_vec (native)"
+            scale = ratio.get((x["workload"], x["num_envs"], x["threads"])) if x["kind"] == "vector" else None
+            rows.append([what, x["workload"], x["num_envs"], x["threads"], f"{x['median_steps_per_s']:,.0f}",
+                         f"{x['repeats']} x >= {x['window_min_s']:g} s" if x["window_min_s"] else f"{x['window_min_vector_steps']} steps",
+                         f"{scale['ratio']:.2f}x of {scale['baseline']['threads']} thread" if scale else ""])
+        out.append(f"## Environment throughput ({e['env_id']}, residual, zero actions)\n\n" + _table(
+            ["what", "workload", "num_envs", "threads", "env-steps/s (median)", "windows", "thread ratio"], rows)
+            + "\n\n" + "\n".join(f"* {k}: {v}" for k, v in e["workloads"].items()))
+    d = r["drop_realtime"]
+    if "runs" in d:
+        rows = [[x["label"], f"{x['median_wall_s']:.3f} ({x['repeats']} run{'s' if x['repeats'] > 1 else ''})",
+                 f"{x['realtime_factor']:.2f}x", f"{x['us_per_step']:.1f}", _kn(x["peak_force_n"]),
+                 _pct(x["max_abs_peak_deviation"]) if "max_abs_peak_deviation" in x else "(baseline)",
+                 ("yes" if x["within_peak_tolerance"] else "NO") if "within_peak_tolerance" in x else "",
+                 f"{x['speedup_vs_full']:.1f}x" if "speedup_vs_full" in x else ""] for x in d["runs"]]
+        sc = d["scenario"]
+        out.append(f"## Paper drop real-time factor ({sc['rotor']}, {sc['speed_hz']:g} Hz, {sc['duration_s']:g} s, 1 thread)\n\n"
+                   + _table(["model", "wall s (median)", "x real time", "us / step", "peak CD1 / CD2 / ES (kN)",
+                             "max \\|peak deviation\\| vs full", f"within {100 * PEAK_FORCE_TOLERANCE:g} %", "vs full"], rows))
+    c = r["numpy_crosscheck"]
+    if "rust_speedup_vs_numpy" in c:
+        out.append("## NumPy/SciPy cross-check (" + c["scenario"] + ", 1 thread)\n\n" + _table(
+            ["window", "NumPy s / simulated s", "Rust s / simulated s", "NumPy us / step", "Rust us / step",
+             "Rust speed / NumPy speed", "target"],
+            [[f"{c['simulated_s'] * 1e3:g} ms ({c['steps']} steps, median of {c['repeats']})",
+              f"{c['numpy_s_per_simulated_s']:.2f}", f"{c['rust_s_per_simulated_s']:.3f}", f"{c['numpy_us_per_step']:.0f}",
+              f"{c['rust_us_per_step']:.2f}", f"{c['rust_speedup_vs_numpy']:.0f}x",
+              f">= {c['target']:g}x ({'met' if c['met'] else 'not met'})"]]))
+    mem = r["memory"]
+    if "accounted" in mem:
+        a, s = mem["accounted"], mem["measured_rss"]
+        out.append("## Memory (" + mem["workload"] + ")\n\n" + _table(
+            ["figure", "per env", "per model (shared)", f"target per env <= {MEMORY_TARGET_BYTES / 1024:g} KiB"],
+            [["accounted heap (EnvBatch.heap_bytes)", f"{a['per_env_bytes'] / 1024:.1f} KiB "
+              f"({a['per_env_bytes_at_construction'] / 1024:.1f} KiB at construction)", f"{a['shared_bytes'] / 1024:.1f} KiB",
+              "met" if mem["met"]["accounted"] else "not met"],
+             [f"measured RSS (N = {mem['num_envs'][0]} vs {mem['num_envs'][1]})", f"{s['per_env_bytes'] / 1024:.1f} KiB",
+              f"{s['per_model_bytes'] / 1024:.0f} KiB", "met" if mem["met"]["measured_rss"] else "not met"]]))
+    f = r["flops"]
+    if "achieved" in f:
+        dims = f["dims"]
+        counts = [[path, f"{f['counts']['hht_step']['total']:,} per HHT step x {dims['substeps']}" if path == "hht"
+                   else f"{f['counts']['free_flight_period']['total']:,} per period map",
+                   f"{f['counts']['control_period']['total']:,}", f"{flops:,}"] for path, flops in f["per_env_step"].items()]
+        rows = [[x["path"], "single" if x["kind"] == "single" else f"make_vec {x['num_envs']}", x["threads"],
+                 f"{x['env_steps_per_s']:,.0f}", f"{x['gflops']:.2f}", f"{x['peak_gflops']:.1f}",
+                 f"{100 * x['fraction_of_peak']:.1f} %"] for x in f["achieved"]]
+        out.append(f"## FLOPs (n = {dims['n']}, n_local = {dims['n_local']}, n_nl = {dims['n_nl']}, "
+                   f"{dims['substeps']} substeps per {dims['control_period_s'] * 1e3:g} ms env-step; default path: "
+                   f"{f['default_path']})\n\n"
+                   + _table(["path", "integration FLOPs", "control FLOPs", "FLOPs per env-step"], counts) + "\n\n"
+                   + _table(["path", "what", "threads", "env-steps/s", "GFLOP/s", "peak GFLOP/s (NumPy matmul)",
+                             "achieved / peak"], rows))
+    if r["targets"]:
+        out.append("## Targets\n\n" + _table(["target", "measured", "required", "met"],
+                                             [[t["name"], f"{t['measured']:.4g} {t['unit']}", f"{t['comparison']} {t['target']:g}",
+                                               "yes" if t["met"] else "NO"] for t in r["targets"]]))
+    out.append(f"Total bench wall time: {r['total_wall_s']:.1f} s")
+    return "\n\n".join(out)
