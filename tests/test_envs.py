@@ -139,6 +139,32 @@ def test_env_i_of_any_batch_size_equals_the_single_env_with_seed_plus_i():
     assert not np.array_equal(results[64][0], results[64][1])
 
 
+def test_envs_at_one_speed_share_their_spin_matrices_and_keep_their_trajectories():
+    """At a fixed speed the spin-dependent matrices (D, HHT iteration matrices, free-flight map) are
+    held once per batch (docs/performance.md): accounted heap per env (shared payloads divided
+    by their holders) <= 16 KiB at 64 envs, and env i still
+    equals the single env with seed + i bitwise (unshared)."""
+    kwargs = dict(action_mode="residual", speed_range_hz=100.0, power_loss_range_s=(0.02, 0.04), max_episode_steps=60)
+    venv = gym.make_vec("RotorDrop-v0", num_envs=64, **kwargs)
+    obs, _ = venv.reset(seed=40)
+    actions = np.random.default_rng(1).uniform(-1, 1, (60, 64, 6)).astype(np.float32)
+    traj = [obs]
+    for k in range(60):
+        obs, *_ = venv.step(actions[k])
+        traj.append(obs)
+    traj = np.stack(traj, axis=1)
+    assert venv._batch.heap_bytes()["per_env"] <= 16 * 1024
+    for i in (0, 63):
+        single = gym.make("RotorDrop-v0", **kwargs)
+        o, _ = single.reset(seed=40 + i)
+        out = [o]
+        for k in range(60):
+            o, *_ = single.step(actions[k, i])
+            out.append(o)
+        np.testing.assert_array_equal(np.stack(out), traj[i])
+        assert single.unwrapped._batch.heap_bytes()["per_env"] > 100 * 1024  # alone, it holds the whole map
+
+
 def test_trajectories_do_not_depend_on_the_thread_count():
     code = ("import numpy as np, gymnasium as gym, rotor_gym, hashlib\n"
             "v = gym.make_vec('RotorDrop-v0', num_envs=6, power_loss_range_s=(0.02, 0.04))\n"

@@ -30,16 +30,19 @@
 //! per episode (spin) — ≈ 2.5 ms for the `paper` reduced model; a free period is one
 //! 2n × 𝒩 mat-vec plus (K − 1) small ones, instead of `substeps` HHT steps.
 
+use super::shared_cache::apportioned;
 use nalgebra::{DMatrix, DVector};
+use std::sync::Arc;
 
 /// Number of checkpoints per control period.
 pub const CHECKPOINTS: usize = 10;
 /// Fraction of the clearance the TDB centres must stay within.
 pub const MARGIN: f64 = 0.5;
 
-/// The period map at one spin speed and control period (fault mode none).
-#[derive(Debug, Clone)]
-pub struct FreeFlight {
+/// The period map at one spin speed and control period (fault mode none): immutable, shared
+/// by the simulations at that speed (see [`super::shared_cache`]).
+#[derive(Debug)]
+pub struct FreeFlightMaps {
     spin: f64,
     period: f64,
     n: usize,
@@ -52,6 +55,12 @@ pub struct FreeFlight {
     p_tdb: DMatrix<f64>,
     /// Clearance of each TDB (m).
     clearance: Vec<f64>,
+}
+
+/// A simulation's use of a [`FreeFlightMaps`]: the shared maps plus its own buffers.
+#[derive(Debug, Clone)]
+pub struct FreeFlight {
+    maps: Arc<FreeFlightMaps>,
     z: DVector<f64>,
     x1: DVector<f64>,
     p: DVector<f64>,
@@ -76,7 +85,7 @@ pub struct FreeFlightModel<'a> {
     pub clearance: Vec<f64>,
 }
 
-impl FreeFlight {
+impl FreeFlightMaps {
     /// Builds the map; `None` if M is not positive definite or the exponential is not finite.
     pub fn new(model: &FreeFlightModel<'_>, spin: f64, period: f64) -> Option<Self> {
         let n = model.mass.nrows();
@@ -124,24 +133,44 @@ impl FreeFlight {
             checkpoints,
             p_tdb: model.p_tdb.clone(),
             clearance: model.clearance.clone(),
+        })
+    }
+
+    fn heap_bytes(&self) -> usize {
+        (self.phi.len() + self.checkpoints.len() + self.p_tdb.len() + self.clearance.len()) * std::mem::size_of::<f64>()
+    }
+}
+
+impl FreeFlight {
+    /// Builds the maps for this simulation alone (see [`FreeFlightMaps::new`]).
+    pub fn new(model: &FreeFlightModel<'_>, spin: f64, period: f64) -> Option<Self> {
+        FreeFlightMaps::new(model, spin, period).map(|m| Self::from_maps(Arc::new(m)))
+    }
+
+    /// Uses shared maps, with fresh buffers.
+    pub fn from_maps(maps: Arc<FreeFlightMaps>) -> Self {
+        let (dim, n, n_tdb) = (maps.phi.ncols(), maps.n, maps.p_tdb.nrows());
+        Self {
+            maps,
             z: DVector::zeros(dim),
             x1: DVector::zeros(2 * n),
             p: DVector::zeros((CHECKPOINTS - 1) * n_tdb),
             start: DVector::zeros(n_tdb),
             end: DVector::zeros(n_tdb),
-        })
+        }
     }
 
-    /// Whether this map was built for `spin` and `period`.
+    /// Whether the maps were built for `spin` and `period` (bitwise equal).
     pub fn matches(&self, spin: f64, period: f64) -> bool {
-        self.spin == spin && self.period == period
+        self.maps.spin.to_bits() == spin.to_bits() && self.maps.period.to_bits() == period.to_bits()
     }
 
     /// One control period from (q, v) with the unbalance phasor `w` = m e Ω² [cos, sin](Ω t₀ + φ)
     /// and the held AMB currents `currents` (saturated, A). Returns the end state if the TDB
     /// centres stay clear (see the module docs), else `None` (nothing changed).
     pub fn advance(&mut self, q: &DVector<f64>, v: &DVector<f64>, w: [f64; 2], currents: &[f64]) -> Option<(&[f64], &[f64])> {
-        let n = self.n;
+        let maps = &*self.maps;
+        let n = maps.n;
         let z = &mut self.z;
         z.rows_mut(0, n).copy_from(q);
         z.rows_mut(n, n).copy_from(v);
@@ -151,11 +180,11 @@ impl FreeFlight {
         for (k, &i) in currents.iter().enumerate() {
             z[2 * n + 3 + k] = i;
         }
-        self.x1.gemv(1.0, &self.phi, z, 0.0);
-        self.p.gemv(1.0, &self.checkpoints, z, 0.0);
-        let n_tdb = self.p_tdb.nrows();
-        self.start.gemv(1.0, &self.p_tdb, q, 0.0);
-        self.end.gemv(1.0, &self.p_tdb, &self.x1.rows(0, n), 0.0);
+        self.x1.gemv(1.0, &maps.phi, z, 0.0);
+        self.p.gemv(1.0, &maps.checkpoints, z, 0.0);
+        let n_tdb = maps.p_tdb.nrows();
+        self.start.gemv(1.0, &maps.p_tdb, q, 0.0);
+        self.end.gemv(1.0, &maps.p_tdb, &self.x1.rows(0, n), 0.0);
         let (start, end) = (&self.start, &self.end);
         // Checkpoint positions 0, 1, …, K (start, interior, end), 2 per TDB.
         let at = |k: usize, j: usize| -> f64 {
@@ -179,7 +208,7 @@ impl FreeFlight {
                     largest_move = largest_move.max(step);
                 }
             }
-            if !(largest_radius + largest_move < MARGIN * self.clearance[t]) {
+            if !(largest_radius + largest_move < MARGIN * maps.clearance[t]) {
                 return None;
             }
         }
@@ -190,11 +219,10 @@ impl FreeFlight {
         Some((&x[..n], &x[n..]))
     }
 
-    /// Heap bytes of the map and its buffers.
+    /// Heap bytes of the buffers plus this holder's share of the maps.
     pub fn heap_bytes(&self) -> usize {
-        (self.phi.len() + self.checkpoints.len() + self.p_tdb.len() + self.z.len() + self.x1.len() + self.p.len() + self.start.len() + self.end.len())
-            * std::mem::size_of::<f64>()
-            + self.clearance.len() * std::mem::size_of::<f64>()
+        (self.z.len() + self.x1.len() + self.p.len() + self.start.len() + self.end.len()) * std::mem::size_of::<f64>()
+            + apportioned(self.maps.heap_bytes(), Arc::strong_count(&self.maps))
     }
 }
 

@@ -20,6 +20,7 @@
 
 use crate::error::RotorError;
 use nalgebra::{DMatrix, DVector};
+use super::shared_cache::{apportioned, SharedCache};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -130,26 +131,38 @@ struct HhtModel {
     mass_inv_p: DMatrix<f64>,
 }
 
+/// Key of shared step matrices: (h, damping key, stiffness key) as bits / caller keys.
+type StepKey = (u64, u64, u64);
+
 #[derive(Debug, Clone)]
 pub struct Hht {
     model: Arc<HhtModel>,
-    /// D = C + Ω G: depends on the spin, so each instance owns it.
-    damping: DMatrix<f64>,
-    /// Shared between instances in the same fault mode.
+    /// D = C + Ω G, shared by the instances at the same spin; `damping_key` identifies it.
+    damping: Arc<DMatrix<f64>>,
+    damping_key: u64,
+    /// Shared between instances in the same fault mode; `stiffness_key` identifies it.
     stiffness: Arc<DMatrix<f64>>,
+    stiffness_key: u64,
     /// Compute the local error estimate (adaptive stepping) in [`Hht::step`].
     estimate_error: bool,
-    cache: HashMap<u64, StepMatrices>,
+    /// Step matrices of this instance's (h, D, K), looked up without locking.
+    cache: HashMap<u64, Arc<StepMatrices>>,
+    /// Step matrices shared by every clone of this integrator (e.g. the envs of a batch).
+    shared_steps: Arc<SharedCache<StepKey, StepMatrices>>,
     work: Workspace,
 }
 
 impl Hht {
-    /// `pn`: rows of P of the nonlinear local DoFs; `p`: all local DoFs.
+    /// `pn`: rows of P of the nonlinear local DoFs; `p`: all local DoFs. The keys identify the
+    /// damping and stiffness values (equal key = equal matrix) for sharing step matrices.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         params: HhtParams,
         mass: DMatrix<f64>,
-        damping: DMatrix<f64>,
+        damping: Arc<DMatrix<f64>>,
+        damping_key: u64,
         stiffness: Arc<DMatrix<f64>>,
+        stiffness_key: u64,
         pn: DMatrix<f64>,
         p: DMatrix<f64>,
     ) -> Result<Self, RotorError> {
@@ -176,7 +189,17 @@ impl Hht {
             mass_inv,
             mass_inv_p,
         };
-        Ok(Self { model: Arc::new(model), damping, stiffness, estimate_error: true, cache: HashMap::new(), work })
+        Ok(Self {
+            model: Arc::new(model),
+            damping,
+            damping_key,
+            stiffness,
+            stiffness_key,
+            estimate_error: true,
+            cache: HashMap::new(),
+            shared_steps: Arc::default(),
+            work,
+        })
     }
 
     /// Whether [`Hht::step`] computes the local error estimate (default true; fixed-step
@@ -185,32 +208,39 @@ impl Hht {
         self.estimate_error = on;
     }
 
-    /// Replaces the damping (e.g. D = C + Ω G at a new spin speed).
-    pub fn set_damping(&mut self, damping: DMatrix<f64>) {
+    /// Replaces the damping (e.g. D = C + Ω G at a new spin speed); `key` identifies it.
+    pub fn set_damping(&mut self, damping: Arc<DMatrix<f64>>, key: u64) {
+        if key != self.damping_key {
+            self.cache.clear();
+        }
         self.damping = damping;
-        self.cache.clear();
+        self.damping_key = key;
     }
 
     /// Replaces the stiffness (e.g. AMB negative stiffness switched off by a fault).
-    pub fn set_stiffness(&mut self, stiffness: Arc<DMatrix<f64>>) {
-        if !Arc::ptr_eq(&self.stiffness, &stiffness) {
-            self.stiffness = stiffness;
+    /// `key` identifies the stiffness (e.g. the fault mode).
+    pub fn set_stiffness(&mut self, stiffness: Arc<DMatrix<f64>>, key: u64) {
+        if key != self.stiffness_key {
             self.cache.clear();
         }
+        self.stiffness = stiffness;
+        self.stiffness_key = key;
     }
 
     pub fn stiffness(&self) -> &DMatrix<f64> {
         &self.stiffness
     }
 
-    /// Heap bytes owned by this instance alone (not the shared model): damping, cached step
-    /// matrices and workspace.
+    /// Heap bytes of this instance: its workspace, plus its share of the spin-dependent matrices
+    /// (damping, step matrices) it holds with other instances at the same spin (payload divided
+    /// by the number of holders).
     pub fn own_heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
-        let cached: usize = self.cache.values().map(|m| m.s_inv.len() + m.z.len() + m.w.len()).sum();
+        let cached: usize = self.cache.values().map(|m| apportioned((m.s_inv.len() + m.z.len() + m.w.len()) * f, Arc::strong_count(m))).sum();
         let w = &self.work;
         let vectors = [&w.q_pred, &w.v_pred, &w.tmp, &w.rhs, &w.q1, &w.a1, &w.local_error, &w.u_pred, &w.w_pred, &w.u0, &w.u, &w.w, &w.f, &w.g, &w.up, &w.wp, &w.fp];
-        (self.damping.len() + cached + vectors.iter().map(|v| v.len()).sum::<usize>() + w.jac.len()) * f
+        apportioned(self.damping.len() * f, Arc::strong_count(&self.damping)) + cached
+            + (vectors.iter().map(|v| v.len()).sum::<usize>() + w.jac.len()) * f
     }
 
     /// Heap bytes of the shared model (M, Pₙ, P, M⁻¹, M⁻¹Pᵀ).
@@ -227,7 +257,7 @@ impl Hht {
     pub fn initial_state(&self, q: DVector<f64>, v: DVector<f64>, f_ext: &DVector<f64>, forces: &dyn LocalForces) -> HhtState {
         let nl = self.nonlinear_at(&q, &v, forces);
         let f = f_ext + self.model.pn.transpose() * DVector::from_column_slice(&nl);
-        let memory = &self.damping * &v + &*self.stiffness * &q - &f;
+        let memory = &*self.damping * &v + &*self.stiffness * &q - &f;
         let a = &self.model.mass_inv * (-&memory);
         HhtState { q, v, a, memory, nonlinear_forces: nl }
     }
@@ -251,15 +281,19 @@ impl Hht {
     fn ensure_matrices(&mut self, h: f64) {
         let key = h.to_bits();
         if !self.cache.contains_key(&key) {
-            let m = &self.model;
-            let c = 1.0 + m.params.alpha;
-            let s = &m.mass / (m.beta * h * h) + &self.damping * (c * m.gamma / (m.beta * h)) + &*self.stiffness * c;
-            let s_inv = s.lu().try_inverse().expect("HHT iteration matrix is non-singular (M/(βh²) dominates)");
-            let z = &s_inv * m.pn.transpose();
-            let w = &m.pn * &z;
-            self.cache.insert(key, StepMatrices { s_inv, z, w });
+            let (m, damping, stiffness) = (&self.model, &self.damping, &self.stiffness);
+            let shared = self.shared_steps.get_or_build((key, self.damping_key, self.stiffness_key), || {
+                let c = 1.0 + m.params.alpha;
+                let s = &m.mass / (m.beta * h * h) + &**damping * (c * m.gamma / (m.beta * h)) + &**stiffness * c;
+                let s_inv = s.lu().try_inverse().expect("HHT iteration matrix is non-singular (M/(βh²) dominates)");
+                let z = &s_inv * m.pn.transpose();
+                let w = &m.pn * &z;
+                StepMatrices { s_inv, z, w }
+            });
+            self.cache.insert(key, shared);
         }
     }
+
 
     /// Advances `state` by h to the end-of-step external force g + Pᵀ `f_local` (g the constant
     /// generalised load, e.g. gravity; `f_local` the state-independent local forces).
@@ -308,7 +342,7 @@ fn step_kernel(
     ws.tmp.copy_from(&ws.v_pred);
     ws.tmp.axpy(kw, &ws.q_pred, -1.0);
     ws.rhs.gemv(1.0 / (beta * h * h), &model.mass, &ws.q_pred, 0.0);
-    ws.rhs.gemv(c, &this.damping, &ws.tmp, 1.0);
+    ws.rhs.gemv(c, &*this.damping, &ws.tmp, 1.0);
     ws.rhs.axpy(c, constant, 1.0);
     ws.rhs.gemv_tr(c, &model.p, f_local, 1.0);
     ws.rhs.axpy(alpha, &state.memory, 1.0);

@@ -9,6 +9,7 @@ mod linear_model;
 pub mod options;
 mod recording;
 pub mod reduction;
+pub mod shared_cache;
 mod simulation;
 pub mod structure;
 

@@ -2,7 +2,8 @@
 //! scenarios and (later) the environments. It owns the model (full or reduced), the integrator
 //! state, the ZOH currents and fault mode, and per-TDB statistics.
 
-use super::free_flight::{FreeFlight, FreeFlightModel};
+use super::free_flight::{FreeFlight, FreeFlightMaps, FreeFlightModel};
+use super::shared_cache::SharedCache;
 use super::hht::{Hht, HhtState, LocalForces};
 use super::options::{ModelKind, SimOptions};
 use super::reduction::craig_bampton;
@@ -138,6 +139,16 @@ struct SharedModel {
     nonlinear_rows: Vec<usize>,
     /// K with the AMB negative stiffness of each fault mode, in [`fault_index`] order.
     stiffness: [Arc<DMatrix<f64>>; 3],
+    /// D = C + Ω G per spin speed (key: Ω bits), shared by the simulations at that speed.
+    damping: SharedCache<u64, DMatrix<f64>>,
+    /// Free-flight period maps per (Ω, control period) bits.
+    free_flight: SharedCache<(u64, u64), FreeFlightMaps>,
+}
+
+impl SharedModel {
+    fn damping_at(&self, spin: f64) -> Arc<DMatrix<f64>> {
+        self.damping.get_or_build(spin.to_bits(), || self.structure.damping(spin))
+    }
 }
 
 fn fault_index(fault: FaultMode) -> usize {
@@ -164,8 +175,10 @@ pub struct Simulation {
     /// TDB displacements and velocities (preallocated, 2 per TDB).
     tdb_u: DVector<f64>,
     tdb_w: DVector<f64>,
-    /// Exact period map out of contact at the current spin (built on first use).
+    /// Exact period map out of contact at the current spin (built on first use, shared).
     free_flight: Option<Box<FreeFlight>>,
+    /// (Ω, period) bits for which the map could not be built (not retried).
+    free_flight_failed: Option<(u64, u64)>,
     /// Control periods integrated by the free-flight map.
     free_periods: u64,
     time: f64,
@@ -232,7 +245,10 @@ impl Simulation {
         let fault = FaultMode::None;
         let stiffness = [FaultMode::None, FaultMode::PowerLoss, FaultMode::ControllerTrip]
             .map(|f| Arc::new(Self::stiffness_for(&rotor, &options, &local, &structure, f)));
-        let mut hht = Hht::new(options.hht, structure.mass.clone(), structure.damping(options.spin), stiffness[fault_index(fault)].clone(), pn, structure.local.clone())?;
+        let damping = SharedCache::default();
+        let d = damping.get_or_build(options.spin.to_bits(), || structure.damping(options.spin));
+        let mut hht = Hht::new(options.hht, structure.mass.clone(), d, options.spin.to_bits(), stiffness[fault_index(fault)].clone(),
+                               fault_index(fault) as u64, pn, structure.local.clone())?;
         hht.set_error_estimate(matches!(options.model, ModelKind::Full { .. }));
         let n = structure.n();
         let currents = vec![0.0; 2 * rotor.ambs.len()];
@@ -248,6 +264,7 @@ impl Simulation {
             tdb_u: DVector::zeros(n_tdb_dofs),
             tdb_w: DVector::zeros(n_tdb_dofs),
             free_flight: None,
+            free_flight_failed: None,
             free_periods: 0,
             time: 0.0,
             currents,
@@ -259,15 +276,19 @@ impl Simulation {
             level: 0,
             steps: 0,
             diverged: None,
-            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness }),
+            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default() }),
             options,
         };
         sim.set_state(DVector::zeros(n), DVector::zeros(n));
         Ok(sim)
     }
 
-    fn stiffness_arc(&self, fault: FaultMode) -> Arc<DMatrix<f64>> {
-        self.shared.stiffness[fault_index(fault)].clone()
+    fn set_hht_stiffness(&mut self, fault: FaultMode) {
+        self.hht.set_stiffness(self.shared.stiffness[fault_index(fault)].clone(), fault_index(fault) as u64);
+    }
+
+    fn set_hht_spin(&mut self, spin: f64) {
+        self.hht.set_damping(self.shared.damping_at(spin), spin.to_bits());
     }
 
     /// K in generalised coordinates with the linear AMB negative stiffness −k_s on the
@@ -369,7 +390,7 @@ impl Simulation {
             }
         };
         self.options.spin = spin;
-        self.hht.set_damping(self.shared.structure.damping(spin));
+        self.set_hht_spin(spin);
         self.time = 0.0;
         self.currents.iter_mut().for_each(|c| *c = 0.0);
         self.set_fault(FaultMode::None);
@@ -408,10 +429,10 @@ impl Simulation {
             return Err(RotorError::InvalidArgument { name: "snapshot", expected: format!("a snapshot of this model ({n} coordinates)"), got: format!("{} coordinates", s.state.q.len()) });
         }
         self.options.spin = s.spin;
-        self.hht.set_damping(self.shared.structure.damping(s.spin));
+        self.set_hht_spin(s.spin);
         self.unbalance = s.unbalance;
         self.fault = s.fault;
-        self.hht.set_stiffness(self.stiffness_arc(s.fault));
+        self.set_hht_stiffness(s.fault);
         self.state = s.state;
         self.time = s.time;
         self.currents = s.currents;
@@ -436,7 +457,7 @@ impl Simulation {
     pub fn set_fault(&mut self, fault: FaultMode) {
         if fault != self.fault {
             self.fault = fault;
-            self.hht.set_stiffness(self.stiffness_arc(fault));
+            self.set_hht_stiffness(fault);
             let (q, v) = (self.state.q.clone(), self.state.v.clone());
             self.set_state(q, v);
         }
@@ -474,7 +495,15 @@ impl Simulation {
         }
         let (spin, period) = (self.options.spin, self.options.control_period);
         if !self.free_flight.as_ref().is_some_and(|f| f.matches(spin, period)) {
-            self.free_flight = self.build_free_flight().map(Box::new);
+            let key = (spin.to_bits(), period.to_bits());
+            if self.free_flight_failed == Some(key) {
+                return false;
+            }
+            let maps = self.shared.free_flight.get_or_try_build(key, || self.build_free_flight());
+            if maps.is_none() {
+                self.free_flight_failed = Some(key);
+            }
+            self.free_flight = maps.map(|m| Box::new(FreeFlight::from_maps(m)));
         }
         let Some(map) = self.free_flight.as_mut() else { return false };
         let w = match (self.unbalance, self.shared.local.unbalance) {
@@ -497,7 +526,7 @@ impl Simulation {
         true
     }
 
-    fn build_free_flight(&self) -> Option<FreeFlight> {
+    fn build_free_flight(&self) -> Option<FreeFlightMaps> {
         let shared = &*self.shared;
         let (st, layout) = (&shared.structure, &shared.local);
         let amb_force_rows = DMatrix::from_fn(self.currents.len(), st.n(), |k, j| {
@@ -514,7 +543,7 @@ impl Simulation {
             p_tdb: st.local.rows(layout.tdb, n_tdb).into_owned(),
             clearance: shared.rotor.tdbs.iter().map(|t| t.clearance).collect(),
         };
-        FreeFlight::new(&model, self.options.spin, self.options.control_period)
+        FreeFlightMaps::new(&model, self.options.spin, self.options.control_period)
     }
 
     /// Control periods integrated by the exact free-flight map so far (the rest used HHT).
