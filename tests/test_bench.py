@@ -75,13 +75,15 @@ def test_quick_json_has_every_section_and_key(report):
     assert [(r["kind"], r["workload"], r["num_envs"], r["threads"]) for r in env["rows"]] == \
         [("single", "levitated", 1, 1), ("single", "episodes", 1, 1)] + \
         [("vector", "levitated", n, t) for n in sizes for t in threads] + \
+        [("vector", "levitated one speed", n, t) for n in settings["one_speed_sizes"] for t in threads] + \
         [("vector", "episodes", n, t) for n in settings["episode_sizes"] for t in threads]
     assert all(ENV_ROW_KEYS <= set(r) for r in env["rows"])
     assert [(s["workload"], s["num_envs"], s["threads"]) for s in env["thread_scaling"]] == \
         [("levitated", n, t) for n in sizes for t in threads[1:]] + \
+        [("levitated one speed", n, t) for n in settings["one_speed_sizes"] for t in threads[1:]] + \
         [("episodes", n, t) for n in settings["episode_sizes"] for t in threads[1:]]
     assert all(s["baseline"]["threads"] == threads[0] and s["ratio"] > 0 for s in env["thread_scaling"])
-    levitated = [r for r in env["rows"] if r["workload"] == "levitated"]
+    levitated = [r for r in env["rows"] if r["workload"].startswith("levitated")]
     assert all(r["simulated_s_per_env_step"] == pytest.approx(1e-3) for r in levitated)  # one 1 ms period per step
 
     runs = report["drop_realtime"]["runs"]
@@ -105,7 +107,7 @@ def test_quick_json_has_every_section_and_key(report):
 
     names = [t["name"] for t in report["targets"]]
     # Throughput targets need a 256-env, 2-thread row, which the quick run does not have.
-    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 3 + 2 * (256 in sizes and 2 in threads)
+    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 5 + 2 * (256 in sizes and 2 in threads)
     assert all(isinstance(t["met"], bool) and t["comparison"] in (">=", "<=") for t in report["targets"])
 
 
@@ -126,7 +128,7 @@ def test_sizes_threads_repeats_and_skip_options(capsys):
     report = json.loads(capsys.readouterr().out)
     rows = report["env_throughput"]["rows"]
     assert [(r["kind"], r["num_envs"], r["threads"], r["repeats"]) for r in rows] == \
-        [("single", 1, 1, 1), ("single", 1, 1, 1), ("vector", 2, 1, 1), ("vector", 4, 1, 1)]
+        [("single", 1, 1, 1), ("single", 1, 1, 1), ("vector", 2, 1, 1), ("vector", 4, 1, 1), ("vector", 4, 1, 1)]
     assert all(r["median_steps_per_s"] > 0 for r in rows)
     assert report["env_throughput"]["thread_scaling"] == []
     assert all(report[k] == {"skipped": True} for k in ("drop_realtime", "numpy_crosscheck", "memory", "flops"))

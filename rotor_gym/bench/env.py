@@ -49,7 +49,7 @@ def env_throughput(s: Settings, kind: str, num_envs: int, threads: int, workload
                    env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
     """Env-steps/s (median of the windows) of the single env (``kind="single"``, through
     ``gymnasium.make``) or of ``make_vec`` (``kind="vector"``) on ``workload``."""
-    levitated = workload == "levitated"
+    levitated = workload in ("levitated", ONE_SPEED)
     n = num_envs if kind == "vector" else 1
     # A vector batch on the episodes workload runs whole episodes (all envs reset together): one
     # window of episode_vector_steps, so that resets and levitated stretches are both in it.
@@ -86,16 +86,25 @@ def thread_scaling(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+#: The levitated workload with every env at one speed (shared spin matrices).
+ONE_SPEED = "levitated one speed"
+ONE_SPEED_HZ = 100.0
+
+
 def env_section(s: Settings) -> dict[str, Any]:
     rows = [env_throughput(s, "single", 1, min(s.threads), "levitated"),
             env_throughput(s, "single", 1, min(s.threads), "episodes")]
     rows += [env_throughput(s, "vector", n, t) for n in s.sizes for t in s.threads]
+    rows += [env_throughput(s, "vector", n, t, ONE_SPEED, {"speed_range_hz": ONE_SPEED_HZ})
+             for n in s.one_speed_sizes for t in s.threads]
     rows += [env_throughput(s, "vector", n, t, "episodes") for n in s.episode_sizes for t in s.threads]
     return {"env_id": s.env_id, "action_mode": "residual", "actions": "zero",
             "workloads": {"levitated": f"reset(options={json.dumps(LEVITATED_RESET[s.env_id])}), no truncation in the "
                                        "windows: power on, no unbalance (RotorDrop-v0: levitated from the first step, every "
                                        "env-step a 1 ms control period out of contact; RotorLevitate-v0: the lift off the "
                                        "TDBs comes first)",
+                          ONE_SPEED: f"levitated, every env at {ONE_SPEED_HZ:g} Hz (speed_range_hz={ONE_SPEED_HZ:g}): the "
+                                     "envs share the spin-dependent matrices and the free-flight map (one copy in cache)",
                           "episodes": "registered defaults: 300-step episodes, resets (settle + 20-200 ms drop) "
                                       "inside the windows; make_vec: one window of two whole episodes of every env "
                                       "(episode_vector_steps vector steps, autoresets included)"},

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from rotor_gym.bench.env import ONE_SPEED_HZ
 from rotor_gym.bench.settings import LEVITATED_RESET, MEMORY_TARGET_BYTES, NO_TRUNCATION, Settings
 from rotor_gym.bench.workers import run_worker
 
@@ -17,7 +18,7 @@ spec = json.loads(sys.argv[1])
 out = {}
 if spec["num_envs"]:
     env = gym.make_vec(spec["env_id"], num_envs=spec["num_envs"], action_mode="residual",
-                       max_episode_steps=spec["max_episode_steps"])
+                       max_episode_steps=spec["max_episode_steps"], **spec["env_kwargs"])
     out["heap_at_construction"] = env._batch.heap_bytes()
     env.reset(seed=0, options=spec["reset_options"])
     zero = np.zeros(env.action_space.shape, np.float32)
@@ -31,15 +32,21 @@ print(json.dumps(out))
 
 def memory_section(s: Settings) -> dict[str, Any]:
     """Accounted heap and measured RSS per env (slope between N = 1 and N = memory_envs) and per
-    model (the first env above a bare ``import rotor_gym``, less one env's share)."""
+    model (the first env above a bare ``import rotor_gym``, less one env's share), with the
+    default speed range (every env its own speed) and at one speed (``one_speed``)."""
+    return {**_memory(s, {}), "one_speed": _memory(s, {"speed_range_hz": ONE_SPEED_HZ})}
+
+
+def _memory(s: Settings, env_kwargs: dict[str, Any]) -> dict[str, Any]:
     big = max(2, s.memory_envs)
     spec = {"env_id": s.env_id, "max_episode_steps": NO_TRUNCATION, "reset_options": LEVITATED_RESET[s.env_id],
-            "steps": s.memory_steps}
+            "steps": s.memory_steps, "env_kwargs": env_kwargs}
     bare, one, many = (run_worker(_MEMORY_WORKER, {**spec, "num_envs": n}, threads=1) for n in (0, 1, big))
     per_env_rss = (many["rss_kib"] - one["rss_kib"]) * 1024 / (big - 1)
     per_model_rss = (one["rss_kib"] - bare["rss_kib"]) * 1024 - per_env_rss
     heap = many["heap"]
-    return {"workload": f"make_vec, levitated reset, {s.memory_steps} steps, 1 thread", "num_envs": [1, big],
+    return {"workload": f"make_vec, levitated reset, {s.memory_steps} steps, 1 thread", "env_kwargs": env_kwargs,
+            "num_envs": [1, big],
             "accounted": {"per_env_bytes": heap["per_env"], "shared_bytes": heap["shared"],
                           "per_env_bytes_at_construction": many["heap_at_construction"]["per_env"],
                           "source": "EnvBatch.heap_bytes() after the steps: matrix and vector payloads, no allocator overhead"},

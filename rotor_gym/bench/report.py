@@ -37,6 +37,12 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
         m = results["memory"]
         add("memory per env, accounted heap", m["accounted"]["per_env_bytes"] / 1024, "<=", MEMORY_TARGET_BYTES / 1024, "KiB")
         add("memory per env, measured RSS", m["measured_rss"]["per_env_bytes"] / 1024, "<=", MEMORY_TARGET_BYTES / 1024, "KiB")
+        if "one_speed" in m:
+            one = m["one_speed"]
+            add("memory per env at one speed, accounted heap", one["accounted"]["per_env_bytes"] / 1024, "<=",
+                MEMORY_TARGET_BYTES / 1024, "KiB")
+            add("memory per env at one speed, measured RSS", one["measured_rss"]["per_env_bytes"] / 1024, "<=",
+                MEMORY_TARGET_BYTES / 1024, "KiB")
     return out
 
 
@@ -98,14 +104,18 @@ def format_tables(r: dict[str, Any]) -> str:
               f">= {c['target']:g}x ({'met' if c['met'] else 'not met'})"]]))
     mem = r["memory"]
     if "accounted" in mem:
-        a, s = mem["accounted"], mem["measured_rss"]
+        rows = []
+        for label, m in (("every env its own speed", mem), (f"one speed ({m1['env_kwargs']})" if (m1 := mem.get("one_speed")) else "", m1)):
+            if not m:
+                continue
+            a, s = m["accounted"], m["measured_rss"]
+            rows += [[label, "accounted heap (EnvBatch.heap_bytes)", f"{a['per_env_bytes'] / 1024:.1f} KiB "
+                      f"({a['per_env_bytes_at_construction'] / 1024:.1f} KiB at construction)", f"{a['shared_bytes'] / 1024:.1f} KiB",
+                      "met" if m["met"]["accounted"] else "not met"],
+                     [label, f"measured RSS (N = {m['num_envs'][0]} vs {m['num_envs'][1]})", f"{s['per_env_bytes'] / 1024:.1f} KiB",
+                      f"{s['per_model_bytes'] / 1024:.0f} KiB", "met" if m["met"]["measured_rss"] else "not met"]]
         out.append("## Memory (" + mem["workload"] + ")\n\n" + _table(
-            ["figure", "per env", "per model (shared)", f"target per env <= {MEMORY_TARGET_BYTES / 1024:g} KiB"],
-            [["accounted heap (EnvBatch.heap_bytes)", f"{a['per_env_bytes'] / 1024:.1f} KiB "
-              f"({a['per_env_bytes_at_construction'] / 1024:.1f} KiB at construction)", f"{a['shared_bytes'] / 1024:.1f} KiB",
-              "met" if mem["met"]["accounted"] else "not met"],
-             [f"measured RSS (N = {mem['num_envs'][0]} vs {mem['num_envs'][1]})", f"{s['per_env_bytes'] / 1024:.1f} KiB",
-              f"{s['per_model_bytes'] / 1024:.0f} KiB", "met" if mem["met"]["measured_rss"] else "not met"]]))
+            ["speeds", "figure", "per env", "per model (shared)", f"target per env <= {MEMORY_TARGET_BYTES / 1024:g} KiB"], rows))
     f = r["flops"]
     if "achieved" in f:
         dims = f["dims"]

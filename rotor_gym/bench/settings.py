@@ -52,6 +52,7 @@ class Settings:
     big_batch_repeats: int = 2
     episode_min_time: float = 1.5  # s per window of the episodes workload
     episode_sizes: tuple[int, ...] = (64,)  # make_vec sizes also run on the episodes workload
+    one_speed_sizes: tuple[int, ...] = (256,)  # make_vec sizes also run levitated at one speed
     episode_vector_steps: int = 601  # two 300-step episodes plus their NEXT_STEP autoreset steps
     drop_duration: float = 0.5
     drop_repeats: int = 3
@@ -68,7 +69,7 @@ class Settings:
     def quick_run(cls, **overrides: Any) -> "Settings":
         """A smoke version of every section (seconds, not minutes; the figures are not meaningful)."""
         base = dict(sizes=(1, 4), repeats=1, min_time=0.05, min_steps=2, big_batch_repeats=1, episode_min_time=0.1,
-                    episode_sizes=(4,), episode_vector_steps=3,
+                    episode_sizes=(4,), episode_vector_steps=3, one_speed_sizes=(4,),
                     drop_duration=0.02, drop_repeats=1, numpy_window=0.003, numpy_repeats=1, memory_envs=32,
                     memory_steps=2, flops_envs=4, matmul_size=256, matmul_repeats=3, quick=True)
         return cls(**{**base, **overrides})
