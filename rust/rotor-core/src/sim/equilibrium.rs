@@ -75,7 +75,7 @@ impl Simulation {
         // rows (exact for the full model and for Craig–Bampton, whose constraint modes span it).
         let c = self.rotor().tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min) + 1e-6;
         let mut q = self.rigid_translation_y(-c);
-        let k = self.current_stiffness_matrix().clone();
+        let k = self.current_stiffness().clone();
         let g = self.structure().gravity.clone();
         for _ in 0..100 {
             let u = &p * &q;

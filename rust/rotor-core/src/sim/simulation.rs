@@ -789,10 +789,6 @@ impl Simulation {
         (*self.shared.stiffness[fault_index(fault)]).clone()
     }
 
-    pub(crate) fn current_stiffness_matrix(&self) -> &DMatrix<f64> {
-        self.hht.stiffness()
-    }
-
     /// Stiffness integrated now: K with the AMB negative stiffness of the current fault mode.
     pub fn current_stiffness(&self) -> &DMatrix<f64> {
         self.hht.stiffness()
