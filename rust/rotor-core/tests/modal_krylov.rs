@@ -151,6 +151,15 @@ fn modal_hang_rotor_krylov_equals_dense_and_undamped() {
     // Measured 2026-12-16: 4.5e-12 (the dense path: 1.55e-9); bound ~9x.
     assert!(worst <= 4e-11, "{worst:e}");
     assert!(k.modes.iter().all(|m| m.damping_ratio.abs() < 1e-10));
+    // This rotor now takes the Krylov path by default (2n = 608), so tests/modal_terminates.rs
+    // no longer reaches the dense QR at rest, where faer's default path hung: check it here.
+    assert!(modal::damped(&mats, 0.0, 12).unwrap().complete_below_hz.is_some());
+    let dense = damped_with(&mats, 0.0, 12, Method::Dense).unwrap();
+    let mut f: Vec<f64> = dense.modes.iter().map(|m| m.frequency_hz).collect();
+    f.sort_by(f64::total_cmp);
+    let worst = f.iter().zip(&undamped.frequencies_hz).map(|(a, b)| ((a - b) / b).abs()).fold(0.0, f64::max);
+    // Measured 1.55e-9 (tests/modal_terminates.rs); the same bound as there.
+    assert!(worst <= 1e-8, "dense at rest: {worst:e}");
     let (k, d) = both(&mats, 150.0, 12);
     let diff = differences("modal-hang at 150 Hz", &k, &d);
     // Measured: 1.0e-10 relative, damping ratios 3.9e-10 (dense-path round-off, as at rest);
