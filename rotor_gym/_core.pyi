@@ -1,10 +1,13 @@
 """Type stub of the compiled extension ``rotor_gym._core`` (Rust, pyo3)."""
 
 from os import PathLike
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = ["RotorGymError", "RotorFileError", "NumericalError", "SimulationDiverged", "InternalError", "Rotor",
+           "Simulation", "EnvBatch", "drop", "dropdown_batch", "__version__"]
 
 __version__: str
 
@@ -13,6 +16,7 @@ class RotorFileError(RotorGymError, ValueError): ...
 class NumericalError(RotorGymError, ArithmeticError): ...
 class InternalError(RotorGymError, RuntimeError): ...
 
+@final
 class Rotor:
     @staticmethod
     def from_toml(path: str | PathLike[str]) -> Rotor: ...
@@ -42,12 +46,13 @@ class Rotor:
 
 class SimulationDiverged(NumericalError): ...
 
+@final
 class Simulation:
-    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: str = "reduced", modes: int | None = None,
-                 substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
-                 amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
-                 unbalance_gmm: float | None = None, phase_deg: float = 0.0,
-                 gravity: float = 9.80665, free_flight: bool = True, **effects: Any) -> None: ...
+    def __new__(cls, rotor: Rotor, speed_hz: float = 0.0, model: str = "reduced", modes: int | None = None,
+                substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
+                amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
+                unbalance_gmm: float | None = None, phase_deg: float = 0.0,
+                gravity: float = 9.80665, free_flight: bool = True, **effects: Any) -> Simulation: ...
     def levitate_static(self) -> npt.NDArray[np.float64]: ...
     def rest_on_tdbs(self) -> None: ...
     def set_currents(self, currents: list[float]) -> None: ...
@@ -85,10 +90,11 @@ def drop(rotor: Rotor, speed_hz: float = 50.0, unbalance_gmm: float = 0.0, phase
          duration: float = 0.5, model: str = "reduced", modes: int | None = None, substeps: int | None = None,
          tolerance: float | None = None, control_period: float = 1e-4, **effects: Any) -> dict[str, Any]: ...
 
+@final
 class EnvBatch:
     """A batch of environments (rotor_gym/envs); config and baseline dicts from envs/config.py."""
-    def __init__(self, rotor: Rotor, config: dict[str, Any], baseline: dict[str, npt.NDArray[np.float64]],
-                 num_envs: int, autoreset: str, max_episode_steps: int | None = None) -> None: ...
+    def __new__(cls, rotor: Rotor, config: dict[str, Any], baseline: dict[str, npt.NDArray[np.float64]],
+                num_envs: int, autoreset: str, max_episode_steps: int | None = None) -> EnvBatch: ...
     @property
     def num_envs(self) -> int: ...
     @property
