@@ -13,6 +13,8 @@ Subcommands::
                                        [--json] [--plot DIR]
     rotor-gym sweep    [ROTOR_OR_PRESET] [--speeds-hz 50,100,150] [--phases 16] [--unbalance-gmm 500]
                                        [--duration 1.0] [--csv F] [--json] [--plot DIR]
+    rotor-gym bench    [--quick] [--json] ...
+    rotor-gym convergence [--quick] [--out DIR] [--cache FILE] [--choice MODES SUBSTEPS]
 
 ``ROTOR_OR_PRESET`` is the name of a shipped preset (``rotor-gym modal paper``) or a path to a
 rotor TOML file: a bare name (no path separator, no ``.toml`` suffix) is always a preset, even if a
@@ -33,7 +35,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from rotor_gym import bench, cli_checks, drop_command, study_commands
+from rotor_gym import bench, cli_checks, convergence, drop_command, study_commands
 from rotor_gym._core import RotorGymError
 
 #: Default Campbell speeds [Hz] when neither --speeds-hz nor --max-speed-hz is given.
@@ -141,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     drop_command.add_parser(sub, rotor_help, _finite_float, MissingDependencyError)
     study_commands.add_parsers(sub, rotor_help, _finite_float, _positive_int, _speed_list, MissingDependencyError)
     bench.add_parser(sub)
+    convergence.add_parser(sub, MissingDependencyError)
     return parser
 
 
