@@ -56,6 +56,7 @@ def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float],
                    help=f"total simulated time, s, > {DROP_AT_S:g} (default 1.0; power loss at {DROP_AT_S:g} s)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", metavar="DIR", default=None, help="write orbits.png and forces.png into DIR")
+    _ray_arg(p)
     drop_command.add_effect_flags(p, finite_float)
     p.set_defaults(func=lambda a: _cmd_dropdown(a, missing))
 
@@ -70,8 +71,24 @@ def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float],
     p.add_argument("--csv", metavar="FILE", default=None, help="write one row per case and TDB")
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", metavar="DIR", default=None, help="write sweep.png into DIR")
+    _ray_arg(p)
     drop_command.add_effect_flags(p, finite_float)
     p.set_defaults(func=lambda a: _cmd_sweep(a, missing))
+
+
+def _ray_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                   help="run the cases as Ray tasks (pip install 'rotor_gym[ray]'); ADDRESS: auto, HOST:PORT or "
+                        "ray://HOST:10001 (none: RAY_ADDRESS or a new local Ray); docs/scale-out.md")
+
+
+def _need_ray(args: argparse.Namespace, missing: type[Exception]) -> None:
+    """Before any work: Ray for --ray."""
+    if getattr(args, "ray", None) is not None:
+        from rotor_gym import ray_sweep
+
+        if not ray_sweep.ray_available():
+            raise missing(f"--ray: Ray is not installed ({ray_sweep.RAY_HINT})")
 
 
 def _need_matplotlib(args: argparse.Namespace, missing: type[Exception]) -> None:
@@ -228,9 +245,17 @@ def _cmd_dropdown(args: argparse.Namespace, missing: type[Exception]) -> int:
     cli_checks.check_spin(args.speed_hz)
     effects = drop_command.effects_from_args(args)
     _need_matplotlib(args, missing)
+    _need_ray(args, missing)
     rotor = Rotor.load(args.rotor)
-    r = dropdown(rotor, args.speed_hz, args.unbalance_gmm, args.phase_deg, duration=args.duration, drop_at=DROP_AT_S,
-                 **effects)
+    if args.ray is not None:
+        from rotor_gym import ray_sweep
+
+        case = {"speed_hz": args.speed_hz, "unbalance_gmm": args.unbalance_gmm, "phase_deg": args.phase_deg}
+        r = ray_sweep.dropdown_batch(args.rotor, [case], duration=args.duration, drop_at=DROP_AT_S, address=args.ray,
+                                     rotor=rotor, **effects)[0]
+    else:
+        r = dropdown(rotor, args.speed_hz, args.unbalance_gmm, args.phase_deg, duration=args.duration, drop_at=DROP_AT_S,
+                     **effects)
     outcome = levitation_outcome(rotor, r.levitation, DROP_AT_S)
     if args.json:
         data = r.to_dict()
@@ -275,9 +300,16 @@ def _cmd_sweep(args: argparse.Namespace, missing: type[Exception]) -> int:
     _need_matplotlib(args, missing)
     if args.csv:
         cli_checks.check_output_file(args.csv, "--csv")
+    _need_ray(args, missing)
     rotor = Rotor.load(args.rotor)
     cases = sweep_cases(args.speeds_hz, args.phases, args.unbalance_gmm)
-    results = dropdown_batch(rotor, cases, duration=args.duration, drop_at=DROP_AT_S, progress=not args.json, **effects)
+    if args.ray is not None:
+        from rotor_gym import ray_sweep
+
+        results = ray_sweep.dropdown_batch(args.rotor, cases, duration=args.duration, drop_at=DROP_AT_S, address=args.ray,
+                                           progress=not args.json, keep_traces=False, rotor=rotor, **effects)
+    else:
+        results = dropdown_batch(rotor, cases, duration=args.duration, drop_at=DROP_AT_S, progress=not args.json, **effects)
     data = {"cases": [{"speed_hz": r.speed_hz, "phase_deg": r.phase_deg, "unbalance_gmm": r.unbalance_gmm, "tdb": r.tdb,
                        "diverged": r.diverged, **({"spin": r.spin} if r.spin is not None else {})} for r in results],
             "summary": summarise(results)}
