@@ -5,6 +5,7 @@ folders and a summary; ``--ray`` without Ray names the install. Skipped when Ray
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import io
 import json
@@ -83,3 +84,39 @@ def test_ray_flag_without_ray_names_the_install(monkeypatch):
         code, out, err = run_cli(argv)
         assert code == 1 and out == ""
         assert "--ray" in err and "pip install 'rotor_gym[ray]'" in err
+
+
+def test_tune_two_trials_write_run_folders_and_summary(tmp_path):
+    """agents/tune.py: a 2-trial grid (reward weight force = 0.5, 2) under ASHA on a local
+    2-CPU Ray: each trial's run folder holds what train.py writes, with the trial's weights and
+    learning rate in its run.json, and the summary lists both with their final evaluation."""
+    pytest.importorskip("ray.tune")
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT))
+    from agents import tune as agents_tune
+
+    argv = ["--seeds", "0", "--lr", "1e-3", "--reward-weight", "force=0.5,2", "--timesteps", "512", "--eval-freq", "256",
+            "--eval-episodes", "1", "--n-envs", "2", "-H", "n_steps=128", "-H", "batch_size=128", "-H", "n_epochs=1",
+            "--grace-evals", "2", "--num-cpus", "2", "--storage", str(tmp_path), "--name", "exp"]
+    assert agents_tune.main(argv) == 0
+    summary = json.loads((tmp_path / "exp" / "summary.json").read_text())
+    assert summary["cpus_per_trial"] == 1 and len(summary["trials"]) == 2
+    forces = set()
+    for row in summary["trials"]:
+        assert row["state"] == "completed" and row["evaluations"] == 2
+        run = Path(row["run_dir"])
+        assert run.parent == tmp_path / "exp" / "runs"
+        for name in ("run.json", "monitor.csv", "evaluations.npz", "eval_curve.csv", "model.zip"):
+            assert (run / name).is_file(), name
+        record = json.loads((run / "run.json").read_text())
+        assert record["num_timesteps"] >= 512 and record["hyperparameters"]["learning_rate"] == 1e-3
+        weights = record["env_config"]["reward_weights"]  # train.py records a dict as its repr
+        weights = ast.literal_eval(weights) if isinstance(weights, str) else weights
+        assert weights["force"] == row["reward_weights"]["force"]
+        assert record["threads"]["rayon_threads"] == 1 and record["threads"]["torch_threads"] == 1
+        with np.load(run / "evaluations.npz") as ev:
+            assert row["eval_mean_return"] == pytest.approx(float(np.mean(ev["results"][-1])))
+        forces.add(row["reward_weights"]["force"])
+    assert forces == {0.5, 2.0}
+    assert (tmp_path / "exp" / "summary.csv").read_text().count("\n") == 3
