@@ -305,10 +305,12 @@ def run(args: argparse.Namespace) -> list[dict[str, Any]]:
     owned = not ray.is_initialized()
     if owned:
         kwargs: dict[str, Any] = {"runtime_env": {"env_vars": env_vars}, "log_to_driver": False}
-        if args.address is None and not os.environ.get("RAY_ADDRESS"):
+        address = args.address
+        if address is None and not os.environ.get("RAY_ADDRESS"):
+            address = "local"  # a new Ray: a bare ray.init() would join a cluster already running here
             kwargs.update(include_dashboard=False, num_cpus=args.num_cpus)
         try:
-            ray.init(address=args.address, **kwargs)
+            ray.init(address=address, **kwargs)
         except Exception as e:  # noqa: BLE001
             raise SystemExit(f"agents/tune.py: --address {args.address}: could not connect ({type(e).__name__}: {e})")
     try:

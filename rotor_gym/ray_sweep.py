@@ -84,7 +84,8 @@ def run_case(spec: tuple[str, str, str], design: Any, case: dict[str, float], du
 
 class RayConnection:
     """``with RayConnection(address):`` uses the Ray already initialised in this process, or
-    connects to ``address`` (None: ``RAY_ADDRESS`` or a new local Ray; ``"auto"``: the cluster
+    connects to ``address`` (None: ``RAY_ADDRESS`` if set, else a new local Ray — never a cluster
+    that happens to run here; ``"auto"``: the cluster
     started on this machine with ``ray start``; ``HOST:PORT``; ``ray://HOST:10001``) and shuts
     it down afterwards. Errors name ``option``."""
 
@@ -99,10 +100,14 @@ class RayConnection:
 
         if not ray.is_initialized():
             kwargs: dict[str, Any] = {"log_to_driver": False, "configure_logging": True, "logging_level": "warning"}
-            if self.address is None and not os.environ.get("RAY_ADDRESS"):
+            address = self.address
+            if address is None and not os.environ.get("RAY_ADDRESS"):
+                # A new Ray of this machine's own: "local", because a bare ray.init() would join
+                # any cluster started here with `ray start` (or ray.cluster_utils) instead.
+                address = "local"
                 kwargs.update(include_dashboard=False, num_cpus=self.num_cpus)
             try:
-                ray.init(address=self.address, **kwargs)
+                ray.init(address=address, **kwargs)
             except Exception as e:  # ConnectionError, ValueError, RuntimeError, ...
                 where = self.address or os.environ.get("RAY_ADDRESS") or "a new local Ray instance"
                 raise ValueError(f"{self.option} {self.address or ''}".rstrip()

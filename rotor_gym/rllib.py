@@ -138,6 +138,7 @@ def init_ray(address: str | None = None, num_cpus: int | None = None, cpus_per_e
 
     kw: dict[str, Any] = {"runtime_env": runtime_env(cpus_per_env_runner), **kwargs}
     if address is None and not os.environ.get("RAY_ADDRESS"):
+        address = "local"  # a new Ray: a bare ray.init() would join a cluster already running here
         kw.setdefault("include_dashboard", False)
         kw["num_cpus"] = num_cpus
     ray.init(address=address, **kw)
