@@ -32,6 +32,18 @@ def ray_available() -> bool:
     return importlib.util.find_spec("ray") is not None
 
 
+def check_address(text: str) -> str:
+    """A ``--ray`` ADDRESS: ``auto``, ``local``, ``HOST:PORT`` or ``ray://HOST:PORT`` ("" = none)."""
+    import re
+
+    if text in ("", "auto", "local") or re.fullmatch(r"(ray://)?[A-Za-z0-9_.\-\[\]:]+:\d{1,5}", text):
+        return text
+    import argparse
+
+    raise argparse.ArgumentTypeError(f"expected a Ray address: auto, local, HOST:PORT or ray://HOST:PORT, got {text!r} "
+                                     f"(give ROTOR_OR_PRESET before --ray)")
+
+
 def thread_env(cpus: int, blas_threads: int = 1) -> dict[str, str]:
     """``runtime_env`` variables for a Ray worker that owns ``cpus`` CPUs: the Rust pool gets
     them all, BLAS/OpenMP (and torch's OpenMP) ``blas_threads``."""
@@ -101,7 +113,7 @@ class RayConnection:
         if not ray.is_initialized():
             kwargs: dict[str, Any] = {"log_to_driver": False, "configure_logging": True, "logging_level": "warning"}
             address = self.address
-            if address is None and not os.environ.get("RAY_ADDRESS"):
+            if address == "local" or (address is None and not os.environ.get("RAY_ADDRESS")):
                 # A new Ray of this machine's own: "local", because a bare ray.init() would join
                 # any cluster started here with `ray start` (or ray.cluster_utils) instead.
                 address = "local"

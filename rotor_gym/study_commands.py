@@ -77,7 +77,9 @@ def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float],
 
 
 def _ray_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+    from rotor_gym.ray_sweep import check_address
+
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS", type=check_address,
                    help="run the cases as Ray tasks (pip install 'rotor_gym[ray]'); ADDRESS: auto, HOST:PORT or "
                         "ray://HOST:10001 (none: RAY_ADDRESS or a new local Ray); docs/scale-out.md")
 

@@ -120,3 +120,11 @@ def test_tune_two_trials_write_run_folders_and_summary(tmp_path):
         forces.add(row["reward_weights"]["force"])
     assert forces == {0.5, 2.0}
     assert (tmp_path / "exp" / "summary.csv").read_text().count("\n") == 3
+
+
+def test_ray_flag_rejects_what_is_not_an_address():
+    """``rotor-gym sweep --ray paper`` (the rotor after the flag) is a usage error naming --ray,
+    before any Ray is started."""
+    code, out, err = run_cli(["sweep", "--ray", "paper"])
+    assert code == 2 and out == ""
+    assert "--ray" in err and "'paper'" in err and "ROTOR_OR_PRESET before --ray" in err
