@@ -287,13 +287,12 @@ def torchrl_env(mode: str, n: int, seed: int, null: bool = False) -> Any:
     from torchrl.envs import EnvBase
 
     from rotor_gym.envs.config import attach_batch, env_args
-    from rotor_gym.envs.drop import _DEFAULTS
 
     class RotorBatchEnv(EnvBase):
         def __init__(self) -> None:
             super().__init__(batch_size=torch.Size([n]), device="cpu")
             holder = type("H", (), {})()
-            attach_batch(holder, env_args("drop", _DEFAULTS, {"action_mode": mode}, "RotorBatchEnv"), n, "same_step",
+            attach_batch(holder, env_args("drop", {"action_mode": mode}, "RotorBatchEnv"), n, "same_step",
                          gym.spec(ENV_ID).max_episode_steps)
             self.batch = NullBatch(n, "same_step", seed) if null else holder._batch
             self.observation_spec = Composite(observation=Unbounded(shape=(n, self.batch.obs_dim)), shape=(n,))

@@ -29,13 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from agents.common import EVAL_SEED_BASE, TRAIN_SEED_LIMIT
-from rotor_gym.envs.config import FIXED_KEYS, RANGE_KEYS
+from rotor_gym.envs.config import reset_option_keys
 
 TIERS = ("standard", "full", "hard", "quick")
 HARD_SEED_OFFSET = 100_000
 FILE_SEED_OFFSET = 200_000
 #: Reset option names a scenario may set (the env's ``reset(options=...)`` keys).
-OPTION_KEYS = tuple(sorted(set(FIXED_KEYS) | set(RANGE_KEYS) | {"fault_mode"}))
+OPTION_KEYS = reset_option_keys()
 
 
 @dataclass(frozen=True)

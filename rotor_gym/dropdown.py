@@ -85,7 +85,7 @@ def dropdown_batch(rotor: Rotor, cases: Sequence[dict[str, float]], *, duration:
     out: list[DropdownResult] = []
     for start in range(0, len(full), chunk):
         part = full[start:start + chunk]
-        reports = _core.dropdown_batch(rotor._core, part, drop_at, duration - drop_at, model, None, substeps, **effects)
+        reports = _core.dropdown_batch(rotor._core, part, drop_at, duration - drop_at, model=model, substeps=substeps, **effects)
         out.extend(_result(c, d) for c, d in zip(part, reports))
         if bar is not None:
             bar.update(len(part))

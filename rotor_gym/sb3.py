@@ -23,7 +23,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, tile_images
 
 from rotor_gym.envs.base import action_space, info_row, observation_space
-from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options, substeps_for
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import HumanWindow, OrbitRenderer, render_fps, render_modes_here
 from rotor_gym.registration import ENV_IDS
 
@@ -54,13 +54,11 @@ class RotorVecEnv(VecEnv):
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode: expected None, 'rgb_array' or 'human', got {render_mode!r}")
         task, module = _TASKS[env_id]
-        defaults = __import__(module, fromlist=["_DEFAULTS"])._DEFAULTS
         if max_episode_steps is None:
             max_episode_steps = gymnasium.spec(env_id).max_episode_steps
         self.env_id, self.max_episode_steps, self._kwargs = env_id, max_episode_steps, dict(kwargs)
         self.spec = gymnasium.spec(env_id)   # (VecMonitor writes its id into monitor files)
-        args = env_args(task, defaults, kwargs, "RotorVecEnv")
-        substeps_for(args.control_period_s)
+        args = env_args(task, kwargs, "RotorVecEnv")
         fps = render_fps(args.control_period_s)
         self._window = HumanWindow("RotorVecEnv", fps) if render_mode == "human" else None
         attach_batch(self, args, int(num_envs), "same_step", max_episode_steps)

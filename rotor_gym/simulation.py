@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
@@ -21,30 +23,27 @@ MAX_RUN_PERIODS = 10**7
 MAX_STEP_PERIODS = 10**9
 
 
-#: Physics beyond the paper's assumptions (issue 20; docs/fidelity.md), keyword arguments of
-#: :class:`Simulation`, :func:`drop` and :func:`rotor_gym.dropdown.dropdown`. Every one is off by
-#: default (None / False), which keeps the rotor file's settings — for the presets the paper's
-#: constant speed, sleeve TDBs and ideal currents.
-#:
-#: ===================== ==================================================================
-#: spin_down             True: spin speed as a state, I_p dOmega/dt = sum R F_t + T_drive -
-#:                       c_w Omega|Omega| (the rotor file's [spin] table or its defaults);
-#:                       False: constant speed; None: the rotor file's [spin] (if any)
-#: spin_drive            'hold_while_powered' (default: the drive holds the speed while the
-#:                       AMBs are powered) or 'free'
-#: drive_torque          constant torque while the speed is free, N m (negative brakes)
-#: windage               windage coefficient c_w, N m s^2
-#: speed_quantum         speed quantum of the gyroscopic matrices, rad/s (default 0.1)
-#: rolling_tdb           True: every sleeve TDB becomes a rolling-element TDB (inner race
-#:                       inertia, drag; defaults for its journal radius)
-#: amplifier             'ideal' or 'pi': L di/dt = v - R i, |v| <= bus_voltage for every AMB
-#: bus_voltage           V (default 300)
-#: coil_inductance       H (default k_i^2 / (2 k_s) per AMB: 36 mH for the paper)
-#: coil_resistance       ohm (default 0.5)
-#: current_bandwidth_hz  PI current-loop bandwidth, Hz (default 2000)
-#: ===================== ==================================================================
-EFFECT_KEYS = ("spin_down", "spin_drive", "drive_torque", "windage", "speed_quantum", "rolling_tdb", "amplifier",
-               "bus_voltage", "coil_inductance", "coil_resistance", "current_bandwidth_hz")
+@lru_cache(maxsize=None)
+def simulation_schema() -> dict[str, Any]:
+    """JSON schema of the simulation arguments: the Rust core's one schema,
+    ``rotor_core::sim::SimSpec`` (rust/rotor-core/src/sim/spec.rs), with types, descriptions
+    and units."""
+    return json.loads(_core.simulation_schema())
+
+
+def _effect_keys() -> tuple[str, ...]:
+    props = simulation_schema()["properties"]
+    return tuple(k for k, p in props.items() if p.get("group") == "effect")
+
+
+#: Physics beyond the paper's assumptions (docs/fidelity.md), keyword arguments of
+#: :class:`Simulation`, :func:`drop` and :func:`rotor_gym.dropdown.dropdown`: the schema's
+#: arguments of group "effect" (spin_down, spin_drive, drive_torque, windage, speed_quantum,
+#: rolling_tdb, amplifier, bus_voltage, coil_inductance, coil_resistance,
+#: current_bandwidth_hz; descriptions in :func:`arguments_table`). Every one is off by default
+#: (None / False), which keeps the rotor file's settings — for the presets the paper's constant
+#: speed, sleeve TDBs and ideal currents.
+EFFECT_KEYS = _effect_keys()
 
 
 def effects_kwargs(effects: dict[str, Any]) -> dict[str, Any]:
@@ -55,6 +54,28 @@ def effects_kwargs(effects: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in effects.items() if v is not None}
 
 
+def arguments_table(drop: bool = False) -> str:
+    """The simulation arguments (name, default, meaning) as an rst-style table, generated from
+    the core's schema (``drop=True``: the defaults of :func:`drop`)."""
+    props = simulation_schema()["properties"]
+    defaults = _core.simulation_defaults(drop)
+    rows = [(k, repr(v), " ".join(props[k].get("description", "").split())) for k, v in defaults.items()]
+    w0, w1 = max(len(r[0]) for r in rows), max(len(r[1]) for r in rows)
+    rule = "=" * w0 + " " + "=" * w1 + " " + "=" * 40
+    lines = [rule] + [f"{a:<{w0}} {d:<{w1}} {m}" for a, d, m in rows] + [rule]
+    return "\n".join("    " + line for line in lines)
+
+
+def _call(what: str, f: Any, *args: Any, **kwargs: Any) -> Any:
+    """Calls the core; an unknown argument's TypeError names the function."""
+    try:
+        return f(*args, **kwargs)
+    except TypeError as e:
+        if "unexpected keyword argument" in str(e):
+            raise TypeError(f"{what}() {e}") from None
+        raise
+
+
 def _periods(name: str, value: object, top: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value <= top:
         raise ValueError(f"{name}: expected an integer number of control periods from 0 to {top}, got {value!r}")
@@ -62,46 +83,23 @@ def _periods(name: str, value: object, top: int) -> int:
 
 
 class Simulation:
-    """A rotor-AMB-TDB simulation at constant spin; one :meth:`step` is one control period.
+    """A rotor-AMB-TDB simulation; one :meth:`step` is one control period.
 
-    Parameters (SI units; speeds in Hz):
+    ``Simulation(rotor, speed_hz=0.0, model="reduced", **kwargs)``: ``rotor`` a
+    :class:`~rotor_gym.Rotor`; every other argument (speeds in Hz, unbalance in g mm, phases in
+    degrees, otherwise SI) is the Rust core's schema of simulation arguments
+    (rust/rotor-core/src/sim/spec.rs; :func:`simulation_schema`):
 
-    ============== ========================================================================
-    rotor          a :class:`~rotor_gym.Rotor`
-    speed_hz       constant spin speed (Hz), default 0
-    model          ``"reduced"`` (Craig-Bampton, fixed substeps; default) or ``"full"``
-                   (full-order FE model, adaptive error-controlled steps)
-    modes          reduced model: fixed-interface modes (None: the core default, 32)
-    substeps       reduced model: integration steps per control period (None: default, 10)
-    tolerance      full model: local error bound per step on the TDB/AMB/sensor DoFs
-                   (m; None: default, 1e-9)
-    control_period AMB currents are held (zero-order hold) over it (s), default 1e-4 (10 kHz)
-    amb_model      ``"linear"`` (f = k_s x + k_i i, default) or ``"bias_flux"``
-    sensor_noise   standard deviation of sensor noise (m), default 0
-    seed           seed of the sensor noise
-    unbalance_gmm  None: the rotor file's [unbalance]; else magnitude (g mm) at its node
-    phase_deg      unbalance phase (deg) when ``unbalance_gmm`` is given
-    gravity        along -y (m/s^2), default 9.80665
-    free_flight    reduced model, linear AMBs powered: integrate control periods that stay
-                   clear of the TDBs with their exact discretisation (default True; see
-                   docs/performance.md); contact periods always use HHT substeps
-    **effects      physics beyond the paper, all off by default: see :data:`EFFECT_KEYS`
-    ============== ========================================================================
+{table}
 
     A diverging integration raises :class:`rotor_gym.SimulationDiverged` and the simulation
     stays stopped.
     """
 
-    def __init__(self, rotor: Rotor, speed_hz: float = 0.0, model: Model = "reduced", *, modes: int | None = None,
-                 substeps: int | None = None, tolerance: float | None = None, control_period: float = 1e-4,
-                 amb_model: str = "linear", sensor_noise: float = 0.0, seed: int = 0,
-                 unbalance_gmm: float | None = None, phase_deg: float = 0.0, gravity: float = 9.80665,
-                 free_flight: bool = True, **effects: Any):
+    def __init__(self, rotor: Rotor, speed_hz: float | None = None, model: Model | None = None, **kwargs: Any):
         self.rotor = rotor
-        self._sim = _core.Simulation(rotor._core, float(speed_hz), model, modes, substeps,
-                                     tolerance, float(control_period), amb_model, float(sensor_noise),
-                                     int(seed), None if unbalance_gmm is None else float(unbalance_gmm),
-                                     float(phase_deg), float(gravity), bool(free_flight), **effects_kwargs(effects))
+        given = {k: v for k, v in (("speed_hz", speed_hz), ("model", model)) if v is not None}
+        self._sim = _call("Simulation", _core.Simulation, rotor._core, **given, **kwargs)
 
     def levitate_static(self) -> np.ndarray:
         """Levitated at the centre on static currents (sensors read zero); returns the currents (A)."""
@@ -221,14 +219,20 @@ class DropResult:
         return d
 
 
-def drop(rotor: Rotor, speed_hz: float = 50.0, unbalance_gmm: float = 0.0, phase_deg: float = 0.0,
-         duration: float = 0.5, model: Model = "reduced", *, modes: int | None = None, substeps: int | None = None,
-         tolerance: float | None = None, control_period: float = 1e-4, **effects: Any) -> DropResult:
-    """Rotor drop: levitated on static AMB currents at ``speed_hz``, AMB power cut at t = 0,
-    then ``duration`` seconds of falling and bouncing on the TDBs. The unbalance (g mm) sits at
-    the rotor file's [unbalance] node. ``effects``: see :data:`EFFECT_KEYS` (all off by default)."""
-    d = _core.drop(rotor._core, float(speed_hz), float(unbalance_gmm), float(phase_deg), float(duration), model,
-                   modes, substeps, tolerance, float(control_period), **effects_kwargs(effects))
+def drop(rotor: Rotor, speed_hz: float | None = None, unbalance_gmm: float | None = None, phase_deg: float | None = None,
+         duration: float = 0.5, model: Model | None = None, **kwargs: Any) -> DropResult:
+    """Rotor drop: levitated on static AMB currents at ``speed_hz`` (default 50 Hz), AMB power cut
+    at t = 0, then ``duration`` seconds of falling and bouncing on the TDBs. The unbalance
+    (g mm, default 0) sits at the rotor file's [unbalance] node. ``kwargs``: any other
+    argument of :class:`Simulation` (physics effects :data:`EFFECT_KEYS`, all off by default);
+    an effect given as None is left at its default."""
+    given = {k: v for k, v in (("speed_hz", speed_hz), ("unbalance_gmm", unbalance_gmm), ("phase_deg", phase_deg),
+                               ("model", model)) if v is not None}
+    kwargs = {k: v for k, v in kwargs.items() if not (k in EFFECT_KEYS and v is None)}
+    d = _call("drop", _core.drop, rotor._core, float(duration), **given, **kwargs)
     tdb = {t.pop("name"): t for t in d["tdb"]}
     return DropResult(tdb, d["simulated_time_s"], d["wall_time_s"], d["model"], d["steps"],
                       d["static_currents_a"], d["diverged"], d["trace"], d.get("spin"))
+
+
+Simulation.__doc__ = (Simulation.__doc__ or "").replace("{table}", arguments_table())

@@ -294,8 +294,10 @@ def test_reset_options_fix_the_scenario_and_unknown_keys_are_rejected():
     assert obs[18] == pytest.approx(75.0 / 150.0, rel=1e-6)     # spin / (2 pi 150 rad/s)
     _, info2 = env.reset(options={"speed_range_hz": (100, 120)})
     assert 100 <= info2["speed_hz"] <= 120
-    with pytest.raises(ValueError, match="unknown keys.*'speed'"):
+    with pytest.raises(ValueError, match="'options.speed': unknown field `speed`, expected one of `speed_hz`"):
         env.reset(options={"speed": 50})
+    with pytest.raises(ValueError, match="'options.power_loss_s': invalid type: boolean"):
+        env.reset(options={"power_loss_s": True})
     with pytest.raises(ValueError, match="speed_range_hz"):
         env.reset(options={"speed_range_hz": (100, 50)})
 

@@ -315,12 +315,15 @@ def test_overflowing_reward_weights_are_an_argument_error():
 # --- 11. clear errors ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"modes": -1}, "modes: expected an integer from 1"),
-    ({"modes": 2.5}, "modes: expected an integer"),
-    ({"power_loss_in_reset": "no"}, "power_loss_in_reset: expected True or False"),
+    ({"modes": -1}, "'modes': invalid value: integer `-1`"),
+    ({"modes": 0}, "'modes': expected an integer from 1 to 1000"),
+    ({"modes": 2.5}, "'modes': invalid type: floating point `2.5`"),
+    ({"power_loss_in_reset": "no"}, "'power_loss_in_reset': invalid type: string \"no\", expected a boolean"),
+    ({"settle_time_s": True}, "'settle_time_s': invalid type: boolean `true`, expected f64"),
+    ({"sensor_noise_m": float("nan")}, "'sensor_noise_m': expected a finite number"),
     ({"lqr_weights": {}}, "lqr_weights: expected None or a rotor_gym.lqr.LqrWeights"),
-    ({"control_period_s": 0.1}, "control_period_s: expected a period from"),
-    ({"control_period_s": 1e-9}, "control_period_s: expected a period from"),
+    ({"control_period_s": 0.1}, "'control_period_s': expected a period from"),
+    ({"control_period_s": 1e-9}, "'control_period_s': expected a period from"),
     ({"power_loss_range_s": (0.02, 1e4)}, "power_loss_range"),
 ])
 def test_bad_env_arguments_name_the_argument(kwargs, match):

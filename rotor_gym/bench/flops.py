@@ -45,11 +45,10 @@ def env_model_dims(env_id: str) -> ModelDims:
     """The dimensions of the env's reduced model and baseline controller."""
     import gymnasium
 
-    from rotor_gym.envs.config import substeps_for
     from rotor_gym.simulation import Simulation
 
     env = gymnasium.make(env_id, action_mode="residual").unwrapped
-    substeps = substeps_for(env.args.control_period_s)
+    substeps = env._batch.substeps
     sim = Simulation(env.rotor, 0.0, "reduced", modes=env.args.modes, substeps=substeps,
                      control_period=env.args.control_period_s)
     d = sim._sim.model_data()
@@ -121,10 +120,9 @@ def free_flight_available() -> bool:
     """Whether the env integrates free-flight periods with the exact map (default on when the
     core and the env arguments have it)."""
     from rotor_gym import _core
-    from rotor_gym.envs.config import EnvArgs
+    from rotor_gym.envs.config import task_defaults
 
-    field = {f.name: f for f in dataclasses.fields(EnvArgs)}.get("exact_free_flight")
-    return field is not None and field.default is True and hasattr(_core.Simulation, "free_periods")
+    return task_defaults("drop").get("exact_free_flight") is True and hasattr(_core.Simulation, "free_periods")
 
 
 def matmul_peak(s: Settings, threads: int) -> dict[str, Any]:

@@ -1,4 +1,7 @@
-"""Docstring sections shared by the environment classes (one text, used by both)."""
+"""Docstring sections shared by the environment classes (one text, used by both); the argument
+tables are generated from the core's schema of the arguments."""
+
+import re
 
 OBSERVATION = """
     ## Observation Space
@@ -73,19 +76,52 @@ EPISODE_END = """
     of an episode it says whether the rotor was re-levitated and held.
 """
 
-COMMON_ARGS = """
-    | ``rotor``               | ``"paper"``    | preset name, rotor file path or ``rotor_gym.Rotor``  |
-    | ``action_mode``         | ``"direct"``   | ``"direct"`` or ``"residual"`` (see Action Space)     |
-    | ``control_period_s``    | 1e-3           | agent/controller period T (s); the model integrates in 10 us steps |
-    | ``residual_scale``      | 0.2            | residual authority (fraction of i_max)                |
-    | ``sensor_noise_m``      | 1e-7           | sensor noise standard deviation (m)                   |
-    | ``levitated_tolerance`` | 0.25           | levitated radius (fraction of c)                      |
-    | ``success_hold_time_s`` | 0.05           | levitated time for success (s)                        |
-    | ``force_limit_n``       | 1e5            | catastrophic TDB force (N)                            |
-    | ``privileged_obs``      | False          | append the model state (for asymmetric critics)       |
-    | ``reward_weights``      | defaults above | dict with any of displacement, force, current, levitated, termination_penalty |
-    | ``lqr_weights``         | ``LqrWeights()`` | weights of the baseline design                      |
-    | ``modes``               | 32             | fixed-interface modes of the reduced model            |
-    | ``exact_free_flight``   | True           | periods clear of the TDBs use the exact period map (``docs/performance.md``); False: HHT substeps always |
-    | ``render_mode``         | None           | ``"rgb_array"``: TDB orbits with force indicators; ``"human"``: the same in a live matplotlib window (needs a display). ``metadata["render_fps"]``: control rate / 20 (50 at 1 ms) |
-"""
+#: Rows of the Python-side arguments (objects, not core options).
+PYTHON_ROWS = [
+    ("rotor", '``"paper"``', "preset name, rotor file path or ``rotor_gym.Rotor``"),
+    ("lqr_weights", "``LqrWeights()``", "weights of the baseline design (``rotor_gym.lqr``)"),
+    ("render_mode", "None", '``"rgb_array"``: TDB orbits with force indicators; ``"human"``: the same in a live '
+                            'matplotlib window (needs a display). ``metadata["render_fps"]``: control rate / 20 (50 at 1 ms)'),
+]
+
+
+def _default(value: object) -> str:
+    if isinstance(value, list):
+        return "(" + ", ".join(_default(v) for v in value) + ")"
+    if isinstance(value, dict):
+        return "see Rewards"
+    if isinstance(value, str):
+        return f'``"{value}"``'
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _description(text: str) -> str:
+    """A schema description (a Rust doc comment) as one line, rustdoc links unwrapped."""
+    return re.sub(r"\[`([^`]*)`\]", r"\1", " ".join(text.split()))
+
+
+def argument_rows(task: str) -> list[tuple[str, str, str]]:
+    """(argument, default, meaning) of every constructor argument of the task's env: the
+    core's schema (rust/rotor-core/src/env/config.rs) in its field order, then the Python-side
+    arguments."""
+    from rotor_gym.envs.config import env_schema, task_defaults
+
+    props = env_schema()["properties"]
+    defs = env_schema().get("$defs", {})
+    rows = []
+    for name, default in task_defaults(task).items():
+        prop = props[name]
+        text = prop.get("description") or defs.get(prop.get("$ref", "").split("/")[-1], {}).get("description", "")
+        rows.append((name, _default(default), _description(text)))
+    return rows + PYTHON_ROWS
+
+
+def arguments_table(task: str, indent: str = "    ", code: str = "``") -> str:
+    """The markdown argument table of the task's env (docstrings; docs/environments.md with
+    ``code="`"``)."""
+    rows = [(code + a + code, d.replace("``", code), m.replace("``", code)) for a, d, m in argument_rows(task)]
+    header = [("Argument", "Default", "Meaning"), ("-" * 8, "-" * 7, "-" * 7)]
+    return "\n".join(f"{indent}| {a} | {d} | {m} |" for a, d, m in header + rows) + "\n"
+

@@ -6,7 +6,6 @@ the results as Gymnasium expects (float32 observation, Python ``float``/``bool``
 
 from __future__ import annotations
 
-from dataclasses import asdict
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -14,7 +13,7 @@ import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.error import ResetNeeded
 
-from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options, substeps_for
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import HumanWindow, OrbitRenderer, render_fps, render_modes_here
 
 OBS_LIMIT = 10.0
@@ -59,14 +58,12 @@ class RotorEnv(gym.Env[np.ndarray, np.ndarray]):
     #: instance from ``control_period_s``; rotor_gym/envs/render.py).
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": render_fps(1e-3)}
     _task: str = ""
-    _defaults: dict[str, Any] = {}
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self._kwargs = dict(kwargs)
-        args = env_args(self._task, self._defaults, kwargs, type(self).__name__)
-        substeps_for(args.control_period_s)  # the period's named error before it sets render_fps
+        args = env_args(self._task, kwargs, type(self).__name__)
         self.metadata = {**type(self).metadata, "render_fps": render_fps(args.control_period_s),
                          "render_modes": render_modes_here()}
         # Before the (slow) batch is built: no display is an immediate error.
@@ -148,6 +145,6 @@ class RotorEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def config(self) -> dict[str, Any]:
         """The full argument set (user units), e.g. for run records."""
-        d = asdict(self.args)
+        d = dict(self.args)
         d["rotor"] = self.rotor.name
         return d

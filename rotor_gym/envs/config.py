@@ -1,16 +1,19 @@
-"""Constructor arguments of the environments -> the Rust configuration (SI units), the LQR
-baseline for the control period, and the conversion of ``reset(options=...)``.
+"""Constructor arguments of the environments -> the Rust configuration, the LQR baseline for
+the control period, and the checks of seeds and actions.
 
-Users give speeds in Hz, unbalance in g mm, phases in degrees and times in s; the core works in
-rad/s, kg m, rad and s, converted here once.
+Every env argument (name, unit, default, bounds, type) is the Rust core's one schema,
+``rotor_core::env::EnvConfig`` (rust/rotor-core/src/env/config.rs); ``_core.env_config`` reads
+the keyword arguments against it and returns the validated configuration, so nothing here
+repeats a default or a check. This module adds only what is Python's: the rotor object, the
+LQR weights and the baseline design.
 """
 
 from __future__ import annotations
 
-import math
+import json
 import os
-from dataclasses import dataclass, fields, replace
-from typing import Any, Literal, Mapping
+from functools import lru_cache
+from typing import Any, Iterator, Literal, Mapping
 
 import numpy as np
 
@@ -21,84 +24,69 @@ Task = Literal["levitate", "drop"]
 ActionMode = Literal["direct", "residual"]
 FaultMode = Literal["power_loss", "controller_trip"]
 
-#: Integration step of the reduced model (s): the convergence study's 10 substeps of 100 us.
-INTEGRATION_STEP = 1e-5
-
-#: The ranges a reset samples, with their user-facing units and the factor to SI.
-RANGE_KEYS: dict[str, tuple[str, float]] = {
-    "speed_range_hz": ("speed_range", 2.0 * math.pi),
-    "unbalance_range_gmm": ("unbalance_range", 1e-6),
-    "phase_range_deg": ("phase_range", math.pi / 180.0),
-    "power_loss_range_s": ("power_loss_range", 1.0),
-}
-#: Fixed-value aliases accepted by ``reset(options=...)``.
-FIXED_KEYS = {"speed_hz": "speed_range_hz", "unbalance_gmm": "unbalance_range_gmm", "phase_deg": "phase_range_deg",
-              "power_loss_s": "power_loss_range_s"}
+#: Constructor arguments that are Python objects, not core options.
+PYTHON_ARGS: dict[str, Any] = {"rotor": "paper", "lqr_weights": None}
 
 
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the reward terms (see the env docstrings); all >= 0."""
+class EnvArgs(Mapping[str, Any]):
+    """Every constructor argument of an env, read-only: the validated core configuration (user
+    units: Hz, g mm, deg, s, m, N; ranges as [lo, hi]) plus ``rotor`` and ``lqr_weights``.
+    Attribute access (``args.control_period_s``) and mapping access (``args["modes"]``)."""
 
-    displacement: float = 1.0
-    force: float = 1.0
-    current: float = 0.1
-    levitated: float = 1.0
-    termination_penalty: float = 100.0
+    def __init__(self, task: Task, config: Mapping[str, Any], rotor: Any, lqr_weights: LqrWeights | None):
+        values = {"task": task, **config, "rotor": rotor, "lqr_weights": lqr_weights}
+        object.__setattr__(self, "_values", values)
 
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self._values[name]
+        except KeyError:
+            raise AttributeError(f"EnvArgs has no argument {name!r}") from None
 
-@dataclass(frozen=True)
-class EnvArgs:
-    """Every constructor argument of ``RotorDrop-v0`` / ``RotorLevitate-v0`` (user units)."""
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("EnvArgs is read-only")
 
-    task: Task
-    rotor: Any = "paper"
-    action_mode: ActionMode = "direct"
-    speed_range_hz: Any = (50.0, 150.0)
-    unbalance_range_gmm: Any = (0.0, 1000.0)
-    phase_range_deg: Any = (0.0, 360.0)
-    power_loss_range_s: Any = (0.02, 0.2)
-    fault_mode: FaultMode = "power_loss"
-    power_loss_in_reset: bool = True
-    settle_time_s: float = 0.01
-    control_period_s: float = 1e-3
-    residual_scale: float = 0.2
-    sensor_noise_m: float = 1e-7
-    levitated_tolerance: float = 0.25
-    success_hold_time_s: float = 0.05
-    force_limit_n: float = 100e3
-    privileged_obs: bool = False
-    reward_weights: RewardWeights | Mapping[str, float] | None = None
-    lqr_weights: LqrWeights | None = None
-    modes: int = 32
-    exact_free_flight: bool = True
+    def __getitem__(self, key: str) -> Any:
+        return self._values[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def core(self) -> dict[str, Any]:
+        """The core options alone (what ``_core.EnvBatch`` takes)."""
+        return {k: v for k, v in self._values.items() if k not in PYTHON_ARGS and k != "task"}
+
+    def __repr__(self) -> str:
+        return f"EnvArgs({', '.join(f'{k}={v!r}' for k, v in self._values.items())})"
 
 
-def as_range(name: str, value: Any) -> list[float]:
-    """A scalar (fixed value) or a pair (lo, hi) -> [lo, hi]; errors name the argument."""
-    try:
-        v = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number or a pair (lo, hi), got {value!r}") from None
-    if v.size == 1:
-        v = np.array([v[0], v[0]])
-    if v.size != 2 or not np.isfinite(v).all() or v[0] > v[1]:
-        raise ValueError(f"{name}: expected a number or a pair (lo, hi) of finite numbers with lo <= hi, got {value!r}")
-    return [float(v[0]), float(v[1])]
+@lru_cache(maxsize=None)
+def env_schema() -> dict[str, Any]:
+    """JSON schema of the core env arguments (types, descriptions with units, RotorDrop
+    defaults)."""
+    from rotor_gym import _core
+
+    return json.loads(_core.env_config_schema())
 
 
-def reward_weights(value: RewardWeights | Mapping[str, float] | None) -> RewardWeights:
-    if value is None:
-        return RewardWeights()
-    if isinstance(value, RewardWeights):
-        return value
-    if not isinstance(value, Mapping):
-        raise ValueError(f"reward_weights: expected a RewardWeights or a dict, got {type(value).__name__}")
-    known = {f.name for f in fields(RewardWeights)}
-    unknown = set(value) - known
-    if unknown:
-        raise ValueError(f"reward_weights: unknown keys {sorted(unknown)}; expected some of {sorted(known)}")
-    return RewardWeights(**{k: real(f"reward_weights[{k!r}]", v) for k, v in value.items()})
+def task_defaults(task: Task) -> dict[str, Any]:
+    """The core arguments' defaults of a task."""
+    from rotor_gym import _core
+
+    return _core.env_config(task)
+
+
+@lru_cache(maxsize=None)
+def reset_option_keys() -> tuple[str, ...]:
+    """Keys ``reset(options=...)`` accepts: the range arguments, their fixed-value aliases and
+    ``fault_mode`` (from the core's schema of the reset options)."""
+    from rotor_gym import _core
+
+    props = json.loads(_core.reset_options_schema())["properties"]
+    return tuple(sorted(set(props) | {a for p in props.values() for a in p.get("aliases", ())}))
 
 
 def load_rotor(rotor: Any) -> Rotor:
@@ -109,93 +97,11 @@ def load_rotor(rotor: Any) -> Rotor:
     raise ValueError(f"rotor: expected a preset name, a rotor file path or a rotor_gym.Rotor, got {type(rotor).__name__}")
 
 
-#: Control periods the envs accept (s): one integration step to 10 ms (the core checks the same).
-CONTROL_PERIOD_RANGE_S = (1e-5, 1e-2)
-
-
-def real(name: str, value: Any) -> float:
-    """A real number (Python or NumPy, not bool) as float; errors name the argument."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name}: expected a real number, got {value!r}")
-    return float(value)
-
-
 def integer(name: str, value: Any, lo: int, hi: int) -> int:
     """An integer (Python or NumPy, not bool, not 2.5) in [lo, hi]."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
         raise ValueError(f"{name}: expected an integer from {lo} to {hi}, got {value!r}")
     return int(value)
-
-
-def boolean(name: str, value: Any) -> bool:
-    """True or False (Python or NumPy) — not a string such as "no"."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name}: expected True or False, got {value!r}")
-    return bool(value)
-
-
-def substeps_for(control_period: float) -> int:
-    lo, hi = CONTROL_PERIOD_RANGE_S
-    period = real("control_period_s", control_period)
-    if not (math.isfinite(period) and lo * (1 - 1e-12) <= period <= hi):
-        raise ValueError(f"control_period_s: expected a period from {lo:g} to {hi:g} s, got {control_period!r}")
-    return max(1, round(period / INTEGRATION_STEP))
-
-
-def core_config(args: EnvArgs) -> dict[str, Any]:
-    """The dict ``_core.EnvBatch`` takes (SI units); the core validates the values."""
-    if args.action_mode not in ("direct", "residual"):
-        raise ValueError(f"action_mode: expected 'direct' or 'residual', got {args.action_mode!r}")
-    if args.fault_mode not in ("power_loss", "controller_trip"):
-        raise ValueError(f"fault_mode: expected 'power_loss' or 'controller_trip', got {args.fault_mode!r}")
-    cfg: dict[str, Any] = {"task": args.task, "action_mode": args.action_mode, "fault_mode": args.fault_mode}
-    for key, (core_key, factor) in RANGE_KEYS.items():
-        lo, hi = as_range(key, getattr(args, key))
-        cfg[core_key] = [lo * factor, hi * factor]
-    cfg.update({
-        "control_period": real("control_period_s", args.control_period_s),
-        "substeps": substeps_for(args.control_period_s),
-        "modes": integer("modes", args.modes, 1, 1000),
-        "free_flight": boolean("exact_free_flight", args.exact_free_flight),
-        "settle_time": real("settle_time_s", args.settle_time_s),
-        "power_loss_in_reset": boolean("power_loss_in_reset", args.power_loss_in_reset),
-        "residual_scale": real("residual_scale", args.residual_scale),
-        "sensor_noise": real("sensor_noise_m", args.sensor_noise_m),
-        "levitated_tolerance": real("levitated_tolerance", args.levitated_tolerance),
-        "success_hold_time": real("success_hold_time_s", args.success_hold_time_s),
-        "force_limit": real("force_limit_n", args.force_limit_n),
-        "privileged": boolean("privileged_obs", args.privileged_obs),
-        "reward_weights": reward_weights(args.reward_weights).__dict__,
-    })
-    return cfg
-
-
-def reset_options(options: Mapping[str, Any] | None, allowed_extra: tuple[str, ...] = ()) -> dict[str, Any] | None:
-    """``reset(options=...)`` -> core overrides (SI). Keys: the range arguments
-    (``speed_range_hz`` ...; a scalar fixes the value), their fixed-value aliases
-    (``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``) and ``fault_mode``."""
-    if not options:
-        return None
-    if not isinstance(options, Mapping):
-        raise ValueError(f"options: expected a dict, got {type(options).__name__}")
-    allowed = set(RANGE_KEYS) | set(FIXED_KEYS) | {"fault_mode"} | set(allowed_extra)
-    unknown = set(options) - allowed
-    if unknown:
-        raise ValueError(f"options: unknown keys {sorted(unknown)}; expected some of {sorted(allowed)}")
-    out: dict[str, Any] = {}
-    for key, value in options.items():
-        if key in allowed_extra:
-            continue
-        if key == "fault_mode":
-            if value not in ("power_loss", "controller_trip"):
-                raise ValueError(f"options['fault_mode']: expected 'power_loss' or 'controller_trip', got {value!r}")
-            out["fault_mode"] = value
-            continue
-        range_key = FIXED_KEYS.get(key, key)
-        core_key, factor = RANGE_KEYS[range_key]
-        lo, hi = as_range(f"options[{key!r}]", value)
-        out[core_key] = [lo * factor, hi * factor]
-    return out
 
 
 def baseline_design(rotor: Rotor, args: EnvArgs) -> LqrDesign:
@@ -205,10 +111,8 @@ def baseline_design(rotor: Rotor, args: EnvArgs) -> LqrDesign:
     One design covers the range: at T = 1 ms the closed loop of a 0 Hz or a 100 Hz design is
     stable on the simulation model at 0, 50, 100 and 150 Hz (largest pole magnitude 0.9934;
     docs/environments.md)."""
-    lo, hi = as_range("speed_range_hz", args.speed_range_hz)
+    lo, hi = args.speed_range_hz
     speed = 0.5 * (lo + hi)
-    if args.lqr_weights is not None and not isinstance(args.lqr_weights, LqrWeights):
-        raise ValueError(f"lqr_weights: expected None or a rotor_gym.lqr.LqrWeights, got {type(args.lqr_weights).__name__}")
     cache: dict[tuple[Any, ...], LqrDesign] = rotor.__dict__.setdefault("_lqr_designs", {})
     key = (speed, float(args.control_period_s), args.lqr_weights)
     if key not in cache:
@@ -230,15 +134,22 @@ def resolve_rotor(rotor: Any) -> Rotor:
     return load_rotor(rotor)
 
 
-def env_args(task: Task, defaults: Mapping[str, Any], kwargs: Mapping[str, Any], owner: str) -> EnvArgs:
-    """Keyword arguments of an env constructor -> :class:`EnvArgs` (unknown names rejected)."""
-    allowed = set(EnvArgs.__dataclass_fields__) - {"task"}
-    unknown = sorted(set(kwargs) - allowed)
-    if unknown:
-        # Worded as Python's own TypeError, which wrappers such as torchrl's GymEnv match on.
-        raise TypeError(f"{owner}.__init__() got an unexpected keyword argument {unknown[0]!r} "
-                        f"(accepted: {', '.join(sorted(allowed))})")
-    return replace(EnvArgs(task=task), **{**defaults, **kwargs})
+def env_args(task: Task, kwargs: Mapping[str, Any], owner: str) -> EnvArgs:
+    """Keyword arguments of an env constructor -> :class:`EnvArgs`, checked by the core against
+    its schema (unknown names: TypeError, worded as Python's own, which wrappers such as
+    torchrl's GymEnv match on; bad values: ValueError naming the argument)."""
+    from rotor_gym import _core
+
+    kwargs = dict(kwargs)
+    python = {k: kwargs.pop(k, v) for k, v in PYTHON_ARGS.items()}
+    if python["lqr_weights"] is not None and not isinstance(python["lqr_weights"], LqrWeights):
+        raise ValueError(f"lqr_weights: expected None or a rotor_gym.lqr.LqrWeights, got {type(python['lqr_weights']).__name__}")
+    try:
+        config = _core.env_config(task, kwargs)
+    except TypeError as e:
+        message = str(e).removesuffix(")") + "".join(f", {k}" for k in PYTHON_ARGS) + ")"
+        raise TypeError(f"{owner}.__init__() {message}") from None
+    return EnvArgs(task, config, python["rotor"], python["lqr_weights"])
 
 
 def attach_batch(owner: Any, args: EnvArgs, num_envs: int, autoreset: str, max_episode_steps: int | None) -> None:
@@ -248,15 +159,23 @@ def attach_batch(owner: Any, args: EnvArgs, num_envs: int, autoreset: str, max_e
     from rotor_gym import _core
 
     rotor = resolve_rotor(args.rotor)
-    cfg = core_config(args)
     design = baseline_design(rotor, args)
     owner.args = args
-    owner._batch = _core.EnvBatch(rotor._core, cfg, design.controller_matrices(), int(num_envs), autoreset,
+    owner._batch = _core.EnvBatch(rotor._core, args.task, args.core(), design.controller_matrices(), int(num_envs), autoreset,
                                   None if max_episode_steps is None else int(max_episode_steps))
     owner.rotor, owner.baseline_design = rotor, design
     owner.clearance = owner._batch.clearance
     owner.max_current = np.array(owner._batch.max_current)
     owner.control_period = args.control_period_s
+
+
+def reset_options(options: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """``reset(options=...)`` as the core takes it (the core checks the keys and values)."""
+    if not options:
+        return None
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options: expected a dict, got {type(options).__name__}")
+    return dict(options)
 
 
 def env_seeds(seed: int | list[int] | None, num_envs: int, rng: np.random.Generator | None) -> list[int] | None:

@@ -8,8 +8,6 @@ from rotor_gym.envs.vector import RotorVectorEnv
 
 MAX_EPISODE_STEPS = 300
 
-_DEFAULTS = {"speed_range_hz": (50.0, 150.0), "unbalance_range_gmm": (0.0, 1000.0), "phase_range_deg": (0.0, 360.0),
-             "power_loss_range_s": (0.02, 0.2)}
 
 DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levitate it.
 
@@ -46,15 +44,7 @@ DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levita
     ``gymnasium.make("RotorDrop-v0", **kwargs)``; ``gymnasium.make_vec("RotorDrop-v0", num_envs=N,
     **kwargs)`` gives the native :class:`RotorDropVectorEnv`.
 
-    | Argument                | Default        | Meaning                                               |
-    |-------------------------|----------------|-------------------------------------------------------|
-    | ``speed_range_hz``      | (50, 150)      | spin speed range (Hz)                                 |
-    | ``unbalance_range_gmm`` | (0, 1000)      | unbalance range (g mm)                                |
-    | ``phase_range_deg``     | (0, 360)       | unbalance phase range (deg)                           |
-    | ``power_loss_range_s``  | (0.02, 0.2)    | power-loss duration range (s)                         |
-    | ``fault_mode``          | "power_loss"   | or "controller_trip"                                  |
-    | ``power_loss_in_reset`` | True           | simulate the fault inside reset (see Starting State)  |
-    | ``settle_time_s``       | 0.01           | levitated time before the fault (s)                   |""" + _docs.COMMON_ARGS + """
+""" + _docs.arguments_table("drop") + """
     ## Version History
 
     * v0: initial version (rotor_gym 0.1).
@@ -64,10 +54,8 @@ DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levita
 class RotorDropEnv(RotorEnv):
     __doc__ = DOC
     _task = "drop"
-    _defaults = _DEFAULTS
 
 
 class RotorDropVectorEnv(RotorVectorEnv):
     __doc__ = "Native vector version of ``RotorDrop-v0`` (see :class:`RotorDropEnv` and :class:`RotorVectorEnv`).\n\n    " + DOC
     _task = "drop"
-    _defaults = _DEFAULTS

@@ -8,8 +8,6 @@ from rotor_gym.envs.vector import RotorVectorEnv
 
 MAX_EPISODE_STEPS = 200
 
-_DEFAULTS = {"speed_range_hz": (0.0, 0.0), "unbalance_range_gmm": (0.0, 0.0), "phase_range_deg": (0.0, 360.0),
-             "power_loss_range_s": (0.0, 0.0)}
 
 DOC = """Lift the rotor from rest on its touchdown bearings to the bearing axis and hold it there.
 
@@ -34,11 +32,7 @@ DOC = """Lift the rotor from rest on its touchdown bearings to the bearing axis 
     ``gymnasium.make("RotorLevitate-v0", **kwargs)``; ``gymnasium.make_vec("RotorLevitate-v0",
     num_envs=N, **kwargs)`` gives the native :class:`RotorLevitateVectorEnv`.
 
-    | Argument                | Default        | Meaning                                               |
-    |-------------------------|----------------|-------------------------------------------------------|
-    | ``speed_range_hz``      | (0, 0)         | spin speed range (Hz), up to 150 Hz                   |
-    | ``unbalance_range_gmm`` | (0, 0)         | unbalance range (g mm)                                |
-    | ``phase_range_deg``     | (0, 360)       | unbalance phase range (deg)                           |""" + _docs.COMMON_ARGS + """
+""" + _docs.arguments_table("levitate") + """
     ## Version History
 
     * v0: initial version (rotor_gym 0.1).
@@ -48,10 +42,8 @@ DOC = """Lift the rotor from rest on its touchdown bearings to the bearing axis 
 class RotorLevitateEnv(RotorEnv):
     __doc__ = DOC
     _task = "levitate"
-    _defaults = _DEFAULTS
 
 
 class RotorLevitateVectorEnv(RotorVectorEnv):
     __doc__ = "Native vector version of ``RotorLevitate-v0`` (see :class:`RotorLevitateEnv`).\n\n    " + DOC
     _task = "levitate"
-    _defaults = _DEFAULTS

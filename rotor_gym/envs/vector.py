@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from rotor_gym.envs.base import action_space, observation_space, step_batch
-from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options, substeps_for
+from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import HumanWindow, OrbitRenderer, render_fps, render_modes_here
 
 #: The Rust batch's autoreset for each mode. SAME_STEP runs the batch without autoreset and
@@ -81,8 +81,7 @@ class RotorVectorEnv(VectorEnv):
         self._kwargs = dict(kwargs)
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
-        args = env_args(self._task, self._defaults, kwargs, type(self).__name__)
-        substeps_for(args.control_period_s)
+        args = env_args(self._task, kwargs, type(self).__name__)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode,
                          "render_fps": render_fps(args.control_period_s), "render_modes": render_modes_here()}
         self._window = HumanWindow(type(self).__name__, self.metadata["render_fps"]) if render_mode == "human" else None
@@ -243,9 +242,7 @@ class RotorVectorEnv(VectorEnv):
 
     def config(self) -> dict[str, Any]:
         """The full argument set of each env (user units), as the single env's ``config()``."""
-        from dataclasses import asdict
-
-        d = asdict(self.args)
+        d = dict(self.args)
         d["rotor"] = self.rotor.name
         return d
 

@@ -33,7 +33,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, DVector};
 use rotor_core::control::LinearController;
-use rotor_core::env::{ActionMode, Autoreset, Batch, EnvConfig, ResetOptions, RewardWeights, Scenario, Task};
+use rotor_core::env::{ActionMode, Autoreset, Batch, EnvConfig, ResetOptions, Scenario, Task};
 use rotor_core::forces::amb::FaultMode;
 use rotor_core::forces::tdb::tdb_force;
 use rotor_core::sim::{ModelKind, SimOptions, Simulation};
@@ -160,28 +160,17 @@ fn env_batch(rotor: &Rotor) -> Batch {
     let config = EnvConfig {
         task: Task::Drop,
         action_mode: ActionMode::Direct,
-        scenario: Scenario { speed: [SPIN; 2], unbalance: [5e-4; 2], phase: [0.0; 2], power_loss: [0.02; 2], fault: FaultMode::PowerLoss },
-        control_period: 1e-3,
-        substeps: 100,
-        modes: 32,
-        free_flight: true,
-        settle_time: 0.01,
-        power_loss_in_reset: true,
-        residual_scale: 0.2,
-        sensor_noise: 1e-7,
-        levitated_tolerance: 0.25,
-        success_hold_time: 0.05,
-        force_limit: 100e3,
-        privileged: false,
-        reward: RewardWeights::default(),
+        scenario: Scenario {
+            speed_range_hz: [50.0; 2], // SPIN
+            unbalance_range_gmm: [500.0; 2],
+            phase_range_deg: [0.0; 2],
+            power_loss_range_s: [0.02; 2],
+            fault_mode: FaultMode::PowerLoss,
+        },
+        control_period_s: 1e-3,
+        ..EnvConfig::default()
     };
-    let options = SimOptions {
-        control_period: config.control_period,
-        model: ModelKind::Reduced { modes: config.modes, substeps: config.substeps },
-        sensor_noise: config.sensor_noise,
-        unbalance: rotor.unbalance.map(|u| rotor_core::model::Unbalance { magnitude: 0.0, ..u }),
-        ..SimOptions::for_rotor(rotor)
-    };
+    let options = config.sim_options(rotor);
     let template = Simulation::new(rotor, options).expect("template simulation");
     let u0 = template.clone().levitate_static().expect("static currents");
     let p = u0.len();

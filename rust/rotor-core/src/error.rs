@@ -54,6 +54,12 @@ pub enum RotorError {
     UnknownPreset { name: String, available: String },
     #[error("invalid argument '{name}': expected {expected}, got {got}")]
     InvalidArgument { name: &'static str, expected: String, got: String },
+    /// An option the schema does not have (Python: TypeError).
+    #[error("got an unexpected keyword argument '{name}' (accepted: {accepted})")]
+    UnknownArgument { name: String, accepted: String },
+    /// An option of the wrong type (a string for a number, 2.5 for an integer).
+    #[error("invalid argument '{name}': {detail}")]
+    InvalidValue { name: String, detail: String },
     #[error("numerical failure in {what}: {detail}")]
     Numerical { what: &'static str, detail: String },
     /// The host asked the work to stop (Ctrl-C; see [`crate::interrupt`]).

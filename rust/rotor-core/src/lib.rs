@@ -18,6 +18,7 @@ pub mod model;
 pub mod presets;
 pub mod rotor_file;
 pub mod scenario;
+pub mod schema;
 pub mod sim;
 
 pub use error::{FileLocation, Result, RotorError, RotorFileError};

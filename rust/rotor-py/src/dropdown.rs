@@ -2,14 +2,14 @@
 
 use crate::errors::{detached, to_py};
 use crate::rotor::PyRotor;
-use crate::simulation::{effects_from, matrix_from, options, recording_dict, vector_from};
+use crate::simulation::{matrix_from, recording_dict, spec_from, vector_from};
 use nalgebra::DVector;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rotor_core::control::LinearController;
 use rotor_core::scenario::dropdown::{run_dropdowns, DropdownReport};
-use rotor_core::sim::SimOptions;
+use rotor_core::sim::{SimOptions, SimSpec};
 
 /// Controller matrices from a dict with keys a, b_y, b_u, c, d, u0 (numpy arrays).
 fn controller_from(d: &Bound<'_, PyDict>) -> PyResult<LinearController> {
@@ -32,33 +32,26 @@ fn report_dict<'py>(py: Python<'py>, r: &DropdownReport) -> PyResult<Bound<'py, 
 }
 
 /// Dropdown cases, each a dict {speed_hz, unbalance_gmm, phase_deg, controller}; run in
-/// parallel. Returns one dict per case (or raises the first error).
+/// parallel. `kwargs`: the other simulation arguments (`SimSpec`, drop defaults). Returns one
+/// dict per case (or raises the first error).
 #[pyfunction]
-#[pyo3(signature = (rotor, cases, levitation_s = 0.5, drop_s = 0.5, model = "reduced", modes = None, substeps = None,
-    tolerance = None, control_period = 1e-4, **effects))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (rotor, cases, levitation_s = 0.5, drop_s = 0.5, **kwargs))]
 pub fn dropdown_batch<'py>(
     py: Python<'py>,
     rotor: &PyRotor,
     cases: Vec<Bound<'py, PyDict>>,
     levitation_s: f64,
     drop_s: f64,
-    model: &str,
-    modes: Option<usize>,
-    substeps: Option<usize>,
-    tolerance: Option<f64>,
-    control_period: f64,
-    effects: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let effects = effects_from(effects)?;
+    let base = spec_from(&SimSpec::drop_defaults(), kwargs)?;
     let mut specs: Vec<(SimOptions, LinearController)> = Vec::with_capacity(cases.len());
     for case in &cases {
         let f = |k: &str| -> PyResult<f64> {
             case.get_item(k)?.ok_or_else(|| pyo3::exceptions::PyKeyError::new_err(format!("case: missing '{k}'")))?.extract()
         };
-        let mut o = options(rotor, f("speed_hz")?, model, modes, substeps, tolerance, control_period, "linear", 0.0, 0,
-            Some(f("unbalance_gmm")?), f("phase_deg")?, 9.80665)?;
-        effects.apply(&mut o, &rotor.rotor)?;
+        let spec = SimSpec { speed_hz: f("speed_hz")?, unbalance_gmm: Some(f("unbalance_gmm")?), phase_deg: f("phase_deg")?, ..base.clone() };
+        let o = spec.options(&rotor.rotor).map_err(to_py)?;
         let controller = controller_from(&case.get_item("controller")?.ok_or_else(|| pyo3::exceptions::PyKeyError::new_err("case: missing 'controller'"))?.cast_into::<PyDict>()?)?;
         specs.push((o, controller));
     }

@@ -1,10 +1,12 @@
 //! `EnvBatch`: the Rust batch of environments behind every Gymnasium env of the package.
-//! The configuration arrives as a dict of SI values prepared by `rotor_gym/envs/config.py`;
-//! values are validated by the core (errors name the field).
+//! The configuration arrives as the constructor's keyword arguments (user units) and becomes
+//! the core's one schema, `rotor_core::env::EnvConfig`, which validates it (errors name the
+//! argument).
 
 use crate::errors::{detached, to_py, Broken};
 use crate::rotor::PyRotor;
-use crate::simulation::{fault_from, matrix_from, vector_from};
+use crate::options;
+use crate::simulation::{matrix_from, vector_from};
 use nalgebra::DVector;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
@@ -12,83 +14,65 @@ use pyo3::exceptions::{PyKeyError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rotor_core::control::LinearController;
-use rotor_core::env::config::Range;
-use rotor_core::env::{ActionMode, Autoreset, Batch, EnvConfig, ResetOptions, RewardWeights, Scenario, StepRecord, Task};
-use rotor_core::model::Unbalance;
-use rotor_core::sim::{ModelKind, SimOptions, Simulation};
+use rotor_core::env::{Autoreset, Batch, EnvConfig, ResetOptions, StepRecord, Task};
+use rotor_core::sim::Simulation;
 use std::f64::consts::PI;
 use rotor_core::interrupt::Watch;
 use rotor_core::RotorError;
 use std::sync::{Mutex, TryLockError};
 
 fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
-    let v = d.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("config: missing key '{key}'")))?;
-    v.extract::<T>().map_err(|e| PyValueError::new_err(format!("config: key '{key}': {}", Into::<PyErr>::into(e))))
+    let v = d.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("baseline: missing key '{key}'")))?;
+    v.extract::<T>().map_err(|e| PyValueError::new_err(format!("baseline: key '{key}': {}", Into::<PyErr>::into(e))))
 }
 
-fn optional<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Option<T>> {
-    match d.get_item(key)? {
-        None => Ok(None),
-        Some(v) if v.is_none() => Ok(None),
-        Some(v) => v.extract::<T>().map(Some).map_err(|e| PyValueError::new_err(format!("options: key '{key}': {}", Into::<PyErr>::into(e)))),
-    }
+fn task_from(task: &str) -> PyResult<Task> {
+    serde_json::from_value(serde_json::Value::String(task.into()))
+        .map_err(|_| PyValueError::new_err(format!("task: expected 'levitate' or 'drop', got '{task}'")))
 }
 
-fn config_from(d: &Bound<'_, PyDict>) -> PyResult<EnvConfig> {
-    let task = match item::<String>(d, "task")?.as_str() {
-        "levitate" => Task::Levitate,
-        "drop" => Task::Drop,
-        other => return Err(PyValueError::new_err(format!("task: expected 'levitate' or 'drop', got '{other}'"))),
-    };
-    let action_mode = match item::<String>(d, "action_mode")?.as_str() {
-        "direct" => ActionMode::Direct,
-        "residual" => ActionMode::Residual,
-        other => return Err(PyValueError::new_err(format!("action_mode: expected 'direct' or 'residual', got '{other}'"))),
-    };
-    let w: Bound<'_, PyDict> = item(d, "reward_weights")?;
-    let config = EnvConfig {
-        task,
-        action_mode,
-        scenario: Scenario {
-            speed: item::<Range>(d, "speed_range")?,
-            unbalance: item::<Range>(d, "unbalance_range")?,
-            phase: item::<Range>(d, "phase_range")?,
-            power_loss: item::<Range>(d, "power_loss_range")?,
-            fault: fault_from(&item::<String>(d, "fault_mode")?)?,
-        },
-        control_period: item(d, "control_period")?,
-        substeps: item(d, "substeps")?,
-        modes: item(d, "modes")?,
-        free_flight: item(d, "free_flight")?,
-        settle_time: item(d, "settle_time")?,
-        power_loss_in_reset: item(d, "power_loss_in_reset")?,
-        residual_scale: item(d, "residual_scale")?,
-        sensor_noise: item(d, "sensor_noise")?,
-        levitated_tolerance: item(d, "levitated_tolerance")?,
-        success_hold_time: item(d, "success_hold_time")?,
-        force_limit: item(d, "force_limit")?,
-        privileged: item(d, "privileged")?,
-        reward: RewardWeights {
-            displacement: item(&w, "displacement")?,
-            force: item(&w, "force")?,
-            current: item(&w, "current")?,
-            levitated: item(&w, "levitated")?,
-            termination_penalty: item(&w, "termination_penalty")?,
-        },
-    };
-    config.validate().map_err(to_py)?;
-    Ok(config)
+/// The configuration of `task` with the keyword arguments `kwargs` (user units, as the env
+/// constructors take them), validated by the core.
+fn config_from(task: &str, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<EnvConfig> {
+    let overrides = kwargs.map(|d| options::object(d, "")).transpose()?.unwrap_or_default();
+    EnvConfig::from_json(task_from(task)?, overrides).map_err(to_py)
 }
 
 fn reset_options_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<ResetOptions> {
     let Some(d) = d else { return Ok(ResetOptions::default()) };
-    Ok(ResetOptions {
-        speed: optional(d, "speed_range")?,
-        unbalance: optional(d, "unbalance_range")?,
-        phase: optional(d, "phase_range")?,
-        power_loss: optional(d, "power_loss_range")?,
-        fault: optional::<String>(d, "fault_mode")?.map(|f| fault_from(&f)).transpose()?,
+    ResetOptions::from_json(serde_json::Value::Object(options::object(d, "options")?)).map_err(|e| match e {
+        RotorError::InvalidValue { name, detail } => PyValueError::new_err(format!("invalid argument 'options.{name}': {detail}")),
+        e => to_py(e),
     })
+}
+
+/// The configuration as a dict in the schema's field order (JSON text keeps it).
+fn config_dict<'py>(py: Python<'py>, config: &EnvConfig) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(config).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// `env_config(task, kwargs=None)`: the validated configuration of an env of `task`
+/// ('drop' or 'levitate') with these constructor arguments, every argument present (dict,
+/// user units). Unknown names raise TypeError, bad values ValueError naming the argument.
+#[pyfunction]
+#[pyo3(signature = (task, kwargs = None))]
+pub fn env_config<'py>(py: Python<'py>, task: &str, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    config_dict(py, &config_from(task, kwargs)?)
+}
+
+/// `env_config_schema()`: JSON schema (text) of the env constructor arguments: types,
+/// descriptions with units, RotorDrop defaults (`env_config('levitate')` has Levitate's).
+#[pyfunction]
+pub fn env_config_schema() -> String {
+    EnvConfig::schema().to_string()
+}
+
+/// `reset_options_schema()`: JSON schema (text) of `reset(options=...)`, with each range's
+/// `aliases`.
+#[pyfunction]
+pub fn reset_options_schema() -> String {
+    ResetOptions::schema().to_string()
 }
 
 /// A batch of environments (see `rotor_core::env`).
@@ -105,6 +89,7 @@ pub struct PyEnvBatch {
     n_actions: usize,
     clearance: f64,
     max_current: Vec<f64>,
+    config: EnvConfig,
 }
 
 impl PyEnvBatch {
@@ -222,14 +207,15 @@ fn info_dict<'py>(py: Python<'py>, columns: Vec<(&'static str, Column)>) -> PyRe
 
 #[pymethods]
 impl PyEnvBatch {
-    /// `config`: dict of SI values (see rotor_gym/envs/config.py); `baseline`: dict with the
-    /// LQR matrices a, b_y, b_u, c, d, u0 for the config's control period; `autoreset`:
-    /// 'disabled', 'next_step' or 'same_step'.
+    /// `task`: 'drop' or 'levitate'; `config`: the constructor arguments (user units, see
+    /// `env_config`); `baseline`: dict with the LQR matrices a, b_y, b_u, c, d, u0 for the
+    /// config's control period; `autoreset`: 'disabled', 'next_step' or 'same_step'.
     #[new]
-    #[pyo3(signature = (rotor, config, baseline, num_envs, autoreset, max_episode_steps = None))]
-    fn new(py: Python<'_>, rotor: &PyRotor, config: &Bound<'_, PyDict>, baseline: &Bound<'_, PyDict>, num_envs: usize, autoreset: &str,
-           max_episode_steps: Option<u64>) -> PyResult<Self> {
-        let config = config_from(config)?;
+    #[pyo3(signature = (rotor, task, config, baseline, num_envs, autoreset, max_episode_steps = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(py: Python<'_>, rotor: &PyRotor, task: &str, config: Option<&Bound<'_, PyDict>>, baseline: &Bound<'_, PyDict>, num_envs: usize,
+           autoreset: &str, max_episode_steps: Option<u64>) -> PyResult<Self> {
+        let config = config_from(task, config)?;
         let autoreset = match autoreset {
             "disabled" => Autoreset::Disabled,
             "next_step" => Autoreset::NextStep,
@@ -241,22 +227,27 @@ impl PyEnvBatch {
         let a = m("a")?;
         let n = a.nrows();
         let controller = LinearController::new(a, m("b_y")?, m("b_u")?, m("c")?, m("d")?, u0, DVector::zeros(n)).map_err(to_py)?;
-        let options = SimOptions {
-            control_period: config.control_period,
-            model: ModelKind::Reduced { modes: config.modes, substeps: config.substeps },
-            sensor_noise: config.sensor_noise,
-            free_flight: config.free_flight,
-            // Magnitude and phase are set per episode; the node comes from the rotor file.
-            unbalance: rotor.rotor.unbalance.map(|u| Unbalance { magnitude: 0.0, ..u }),
-            ..SimOptions::for_rotor(&rotor.rotor)
-        };
+        let options = config.sim_options(&rotor.rotor);
+        let core_config = config.clone();
         let batch = detached(py, "building the environment batch", || {
             let template = Simulation::new(&rotor.rotor, options)?;
-            Batch::new(config, &template, &controller, num_envs, autoreset, max_episode_steps)
+            Batch::new(core_config, &template, &controller, num_envs, autoreset, max_episode_steps)
         })?.map_err(to_py)?;
         let (num_envs, obs_dim, n_actions) = (batch.len(), batch.obs_dim(), batch.n_actions());
         let (clearance, max_current) = (batch.env(0).clearance(), batch.env(0).max_current().to_vec());
-        Ok(Self { batch: Mutex::new(batch), broken: Broken::default(), num_envs, obs_dim, n_actions, clearance, max_current })
+        Ok(Self { batch: Mutex::new(batch), broken: Broken::default(), num_envs, obs_dim, n_actions, clearance, max_current, config })
+    }
+
+    /// Integration substeps per control period (round(T / 10 µs)).
+    #[getter]
+    fn substeps(&self) -> usize {
+        self.config.substeps()
+    }
+
+    /// The validated configuration (every argument, user units; see `env_config`).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        config_dict(py, &self.config)
     }
 
     #[getter]

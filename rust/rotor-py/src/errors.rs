@@ -62,7 +62,8 @@ pub fn to_py(err: RotorError) -> PyErr {
             PyFileNotFoundError::new_err(err.to_string())
         }
         RotorError::Io { .. } => PyOSError::new_err(err.to_string()),
-        RotorError::UnknownPreset { .. } | RotorError::InvalidArgument { .. } => PyValueError::new_err(err.to_string()),
+        RotorError::UnknownPreset { .. } | RotorError::InvalidArgument { .. } | RotorError::InvalidValue { .. } => PyValueError::new_err(err.to_string()),
+        RotorError::UnknownArgument { .. } => pyo3::exceptions::PyTypeError::new_err(err.to_string()),
         RotorError::Numerical { .. } => raise_named(py, "NumericalError", err.to_string()),
         RotorError::Interrupted { during } => crate::interrupt::interrupted(py, during),
     })

@@ -6,6 +6,7 @@ mod dropdown;
 mod env;
 mod errors;
 mod interrupt;
+mod options;
 mod rotor;
 mod simulation;
 
@@ -18,6 +19,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<simulation::PySimulation>()?;
     m.add_class::<env::PyEnvBatch>()?;
     m.add_function(wrap_pyfunction!(simulation::drop, m)?)?;
+    m.add_function(wrap_pyfunction!(env::env_config, m)?)?;
+    m.add_function(wrap_pyfunction!(simulation::simulation_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(simulation::simulation_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(env::env_config_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(env::reset_options_schema, m)?)?;
     m.add_function(wrap_pyfunction!(dropdown::dropdown_batch, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

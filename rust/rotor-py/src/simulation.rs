@@ -1,5 +1,5 @@
-//! `Simulation` wrapper and the `drop` scenario. Options arrive already validated in type
-//! (floats, strings); the core validates values and the errors are mapped to Python.
+//! `Simulation` wrapper and the `drop` scenario. The keyword arguments become the core's one
+//! schema of simulation arguments (`rotor_core::sim::SimSpec`), which checks them.
 
 use crate::convert;
 use crate::errors::{detached, guarded, raise_named, to_py, Broken};
@@ -10,215 +10,33 @@ use rotor_core::control::LinearController;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rotor_core::forces::amb::{AmbForceModel, FaultMode};
-use rotor_core::model::{Amplifier, AmplifierSettings, CurrentLoop, Rotor, SpinDrive, Unbalance};
+use rotor_core::forces::amb::FaultMode;
 use rotor_core::scenario::drop::{run_drop, DropReport};
-use rotor_core::sim::{ModelKind, Recording, SimError, SimOptions, Simulation};
-use std::f64::consts::PI;
+use crate::options;
+use rotor_core::sim::{ModelKind, Recording, SimError, SimSpec, Simulation};
 use std::sync::Mutex;
 
-/// Options shared by `Simulation(...)` and `drop(...)`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn options(
-    rotor: &PyRotor,
-    speed_hz: f64,
-    model: &str,
-    modes: Option<usize>,
-    substeps: Option<usize>,
-    tolerance: Option<f64>,
-    control_period: f64,
-    amb_model: &str,
-    sensor_noise: f64,
-    seed: u64,
-    unbalance_gmm: Option<f64>,
-    phase_deg: f64,
-    gravity: f64,
-) -> PyResult<SimOptions> {
-    if !speed_hz.is_finite() {
-        return Err(PyValueError::new_err(format!("speed_hz: expected a finite spin speed in Hz, got {speed_hz}")));
-    }
-    // Defaults (None) come from the core's ModelKind::REDUCED / ModelKind::FULL.
-    let (default_modes, default_substeps) = match ModelKind::REDUCED {
-        ModelKind::Reduced { modes, substeps } => (modes, substeps),
-        ModelKind::Full { .. } => unreachable!(),
-    };
-    let default_tolerance = match ModelKind::FULL {
-        ModelKind::Full { tolerance } => tolerance,
-        ModelKind::Reduced { .. } => unreachable!(),
-    };
-    let model = match model {
-        "reduced" => ModelKind::Reduced { modes: modes.unwrap_or(default_modes), substeps: substeps.unwrap_or(default_substeps) },
-        "full" => ModelKind::Full { tolerance: tolerance.unwrap_or(default_tolerance) },
-        other => return Err(PyValueError::new_err(format!("model: expected 'reduced' or 'full', got '{other}'"))),
-    };
-    let amb_model = match amb_model {
-        "linear" => AmbForceModel::Linear,
-        "bias_flux" => AmbForceModel::BiasFlux,
-        other => return Err(PyValueError::new_err(format!("amb_model: expected 'linear' or 'bias_flux', got '{other}'"))),
-    };
-    if !(gravity.is_finite() && gravity >= 0.0) {
-        return Err(PyValueError::new_err(format!("gravity: expected an acceleration in m/s^2, >= 0, got {gravity}")));
-    }
-    let file_unbalance = rotor.rotor.unbalance;
-    let unbalance = match unbalance_gmm {
-        // None: the rotor file's unbalance (if any), with the given phase only if one was asked for.
-        None => file_unbalance,
-        Some(g) if !(g.is_finite() && g >= 0.0) => {
-            return Err(PyValueError::new_err(format!("unbalance_gmm: expected an unbalance in g mm, >= 0, got {g}")));
-        }
-        Some(g) if g == 0.0 => None,
-        Some(g) => {
-            let node = file_unbalance.map(|u| u.node).ok_or_else(|| {
-                PyValueError::new_err("unbalance_gmm: the rotor file has no [unbalance] table to say at which node the unbalance sits")
-            })?;
-            if !phase_deg.is_finite() {
-                return Err(PyValueError::new_err(format!("phase_deg: expected a finite phase in degrees, got {phase_deg}")));
-            }
-            Some(Unbalance { node, magnitude: g * 1e-6, phase: phase_deg.to_radians() })
-        }
-    };
-    Ok(SimOptions {
-        spin: speed_hz * 2.0 * PI,
-        model,
-        control_period,
-        amb_model,
-        sensor_noise,
-        seed,
-        gravity,
-        unbalance,
-        ..SimOptions::default()
-    })
+/// The simulation arguments `kwargs` (see `rotor_core::sim::SimSpec`) over `base`.
+pub(crate) fn spec_from(base: &SimSpec, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<SimSpec> {
+    let overrides = kwargs.map(|d| options::object(d, "")).transpose()?.unwrap_or_default();
+    SimSpec::from_json(base, overrides).map_err(to_py)
 }
 
-/// Physics beyond the paper's assumptions (issue 20), as keyword arguments of `Simulation`,
-/// `drop` and `dropdown_batch`; every one off (None / false) by default, which leaves the
-/// rotor file's settings (constant speed, sleeve TDBs, ideal currents for the presets).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Effects {
-    /// None: the rotor file's [spin] table; true: speed as a state (the file's [spin] or the
-    /// defaults); false: constant speed.
-    pub spin_down: Option<bool>,
-    /// 'hold_while_powered' or 'free'.
-    pub spin_drive: Option<String>,
-    /// N m (negative brakes).
-    pub drive_torque: Option<f64>,
-    /// Windage coefficient c_w (N m s^2).
-    pub windage: Option<f64>,
-    /// Speed quantum of the matrices (rad/s).
-    pub speed_quantum: Option<f64>,
-    /// Every sleeve TDB becomes a rolling-element TDB with the defaults for its journal.
-    pub rolling_tdb: bool,
-    /// 'ideal' or 'pi': amplifier model for every AMB (None: the rotor file's).
-    pub amplifier: Option<String>,
-    pub bus_voltage: Option<f64>,
-    pub coil_inductance: Option<f64>,
-    pub coil_resistance: Option<f64>,
-    pub current_bandwidth_hz: Option<f64>,
+/// `simulation_schema()`: JSON schema (text) of the arguments of `Simulation`, `drop` and the
+/// dropdown (types, descriptions with units, `Simulation`'s defaults).
+#[pyfunction]
+pub fn simulation_schema() -> String {
+    SimSpec::schema().to_string()
 }
 
-impl Effects {
-    /// Sets the effects in `o` for `rotor`; ValueError names the bad argument.
-    pub(crate) fn apply(&self, o: &mut SimOptions, rotor: &Rotor) -> PyResult<()> {
-        let spin_overrides = self.spin_drive.is_some() || self.drive_torque.is_some() || self.windage.is_some() || self.speed_quantum.is_some();
-        let on = match self.spin_down {
-            Some(false) if spin_overrides => {
-                return Err(PyValueError::new_err("spin_down=False: expected no spin_drive, drive_torque, windage or speed_quantum (they need the speed as a state)"));
-            }
-            Some(on) => on,
-            None => rotor.spin.is_some() || spin_overrides,
-        };
-        o.spin_dynamics = if on {
-            let mut sd = rotor.spin.unwrap_or_default();
-            if let Some(d) = &self.spin_drive {
-                sd.drive = match d.as_str() {
-                    "hold_while_powered" | "hold" => SpinDrive::HoldWhilePowered,
-                    "free" => SpinDrive::Free,
-                    other => return Err(PyValueError::new_err(format!("spin_drive: expected 'hold_while_powered' or 'free', got '{other}'"))),
-                };
-            }
-            if let Some(t) = self.drive_torque {
-                if !t.is_finite() {
-                    return Err(PyValueError::new_err(format!("drive_torque: expected a finite torque in N m, got {t}")));
-                }
-                sd.drive_torque = t;
-            }
-            if let Some(c) = self.windage {
-                if !(c.is_finite() && c >= 0.0) {
-                    return Err(PyValueError::new_err(format!("windage: expected a windage coefficient in N m s^2, >= 0, got {c}")));
-                }
-                sd.windage_coefficient = c;
-            }
-            Some(sd)
-        } else {
-            None
-        };
-        if let Some(q) = self.speed_quantum {
-            if !(q.is_finite() && q > 0.0) {
-                return Err(PyValueError::new_err(format!("speed_quantum: expected a positive speed quantum in rad/s, got {q}")));
-            }
-            o.speed_quantum = q;
-        }
-        o.rolling_tdbs = self.rolling_tdb;
-        let amp_overrides = self.bus_voltage.is_some() || self.coil_inductance.is_some() || self.coil_resistance.is_some() || self.current_bandwidth_hz.is_some();
-        let current_loop = match (self.amplifier.as_deref(), amp_overrides) {
-            (None, false) => return Ok(()),
-            (None | Some("ideal"), _) => {
-                if self.current_bandwidth_hz.is_some() {
-                    return Err(PyValueError::new_err("current_bandwidth_hz: only with amplifier='pi'"));
-                }
-                CurrentLoop::Ideal
-            }
-            (Some("pi"), _) => CurrentLoop::Pi { bandwidth_hz: self.current_bandwidth_hz.unwrap_or(Amplifier::DEFAULT_BANDWIDTH_HZ) },
-            (Some(other), _) => return Err(PyValueError::new_err(format!("amplifier: expected 'ideal' or 'pi', got '{other}'"))),
-        };
-        let positive = |name: &str, v: Option<f64>| -> PyResult<Option<f64>> {
-            match v {
-                Some(x) if !(x.is_finite() && x > 0.0) => Err(PyValueError::new_err(format!("{name}: expected a positive value, got {x}"))),
-                _ => Ok(v),
-            }
-        };
-        let resistance = self.coil_resistance.unwrap_or(Amplifier::DEFAULT_RESISTANCE);
-        if !(resistance.is_finite() && resistance >= 0.0) {
-            return Err(PyValueError::new_err(format!("coil_resistance: expected a resistance in ohm, >= 0, got {resistance}")));
-        }
-        o.amplifier = Some(AmplifierSettings {
-            inductance: positive("coil_inductance", self.coil_inductance)?,
-            resistance,
-            bus_voltage: positive("bus_voltage", self.bus_voltage)?.unwrap_or(Amplifier::DEFAULT_BUS_VOLTAGE),
-            current_loop,
-        });
-        positive("current_bandwidth_hz", self.current_bandwidth_hz)?;
-        Ok(())
-    }
-}
-
-/// Effects from keyword arguments (a dict, possibly None).
-pub(crate) fn effects_from(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Effects> {
-    let mut e = Effects::default();
-    let Some(d) = kwargs else { return Ok(e) };
-    for (k, v) in d.iter() {
-        let key: String = k.extract()?;
-        if v.is_none() {
-            continue;
-        }
-        let num = |v: &Bound<'_, PyAny>| -> PyResult<f64> { v.extract::<f64>().map_err(|_| PyValueError::new_err(format!("{key}: expected a number"))) };
-        match key.as_str() {
-            "spin_down" => e.spin_down = Some(v.extract::<bool>()?),
-            "spin_drive" => e.spin_drive = Some(v.extract::<String>()?),
-            "drive_torque" => e.drive_torque = Some(num(&v)?),
-            "windage" => e.windage = Some(num(&v)?),
-            "speed_quantum" => e.speed_quantum = Some(num(&v)?),
-            "rolling_tdb" => e.rolling_tdb = v.extract::<bool>()?,
-            "amplifier" => e.amplifier = Some(v.extract::<String>()?),
-            "bus_voltage" => e.bus_voltage = Some(num(&v)?),
-            "coil_inductance" => e.coil_inductance = Some(num(&v)?),
-            "coil_resistance" => e.coil_resistance = Some(num(&v)?),
-            "current_bandwidth_hz" => e.current_bandwidth_hz = Some(num(&v)?),
-            other => return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                "unexpected keyword argument '{other}' (physics effects: spin_down, spin_drive, drive_torque, windage, speed_quantum, rolling_tdb, amplifier, bus_voltage, coil_inductance, coil_resistance, current_bandwidth_hz)"))),
-        }
-    }
-    Ok(e)
+/// `simulation_defaults(drop=False)`: every simulation argument's default (dict), of
+/// `Simulation` or (drop=True) of `drop` and the dropdown.
+#[pyfunction]
+#[pyo3(signature = (drop = false))]
+pub fn simulation_defaults(py: Python<'_>, drop: bool) -> PyResult<Bound<'_, PyAny>> {
+    let spec = if drop { SimSpec::drop_defaults() } else { SimSpec::default() };
+    let text = serde_json::to_string(&spec).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
 }
 
 pub(crate) fn fault_from(name: &str) -> PyResult<FaultMode> {
@@ -310,31 +128,12 @@ pub(crate) fn vector_from(name: &str, a: PyReadonlyArray1<'_, f64>) -> PyResult<
 
 #[pymethods]
 impl PySimulation {
+    /// `Simulation(rotor, **kwargs)`: the arguments of `rotor_core::sim::SimSpec`
+    /// (`simulation_schema()`); unknown names raise TypeError, bad values ValueError.
     #[new]
-    #[pyo3(signature = (rotor, speed_hz = 0.0, model = "reduced", modes = None, substeps = None, tolerance = None,
-        control_period = 1e-4, amb_model = "linear", sensor_noise = 0.0, seed = 0, unbalance_gmm = None,
-        phase_deg = 0.0, gravity = 9.80665, free_flight = true, **effects))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        py: Python<'_>,
-        rotor: &PyRotor,
-        speed_hz: f64,
-        model: &str,
-        modes: Option<usize>,
-        substeps: Option<usize>,
-        tolerance: Option<f64>,
-        control_period: f64,
-        amb_model: &str,
-        sensor_noise: f64,
-        seed: u64,
-        unbalance_gmm: Option<f64>,
-        phase_deg: f64,
-        gravity: f64,
-        free_flight: bool,
-        effects: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
-        let mut o = SimOptions { free_flight, ..options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, amb_model, sensor_noise, seed, unbalance_gmm, phase_deg, gravity)? };
-        effects_from(effects)?.apply(&mut o, &rotor.rotor)?;
+    #[pyo3(signature = (rotor, **kwargs))]
+    fn new(py: Python<'_>, rotor: &PyRotor, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let o = spec_from(&SimSpec::default(), kwargs)?.options(&rotor.rotor).map_err(to_py)?;
         let sim = detached(py, "building the simulation", || Simulation::new(&rotor.rotor, o))?.map_err(to_py)?;
         Ok(Self { inner: Mutex::new((sim, None)), broken: Broken::default() })
     }
@@ -608,27 +407,12 @@ fn report_dict<'py>(py: Python<'py>, r: &DropReport) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-/// Drop from static levitation at t = 0 (see rotor_gym.drop).
+/// Drop from static levitation at t = 0 (see rotor_gym.drop): `duration` s after the power
+/// loss; `kwargs` the simulation arguments (`SimSpec`, drop defaults: 50 Hz, no unbalance).
 #[pyfunction]
-#[pyo3(signature = (rotor, speed_hz = 50.0, unbalance_gmm = 0.0, phase_deg = 0.0, duration = 0.5, model = "reduced",
-    modes = None, substeps = None, tolerance = None, control_period = 1e-4, **effects))]
-#[allow(clippy::too_many_arguments)]
-pub fn drop<'py>(
-    py: Python<'py>,
-    rotor: &PyRotor,
-    speed_hz: f64,
-    unbalance_gmm: f64,
-    phase_deg: f64,
-    duration: f64,
-    model: &str,
-    modes: Option<usize>,
-    substeps: Option<usize>,
-    tolerance: Option<f64>,
-    control_period: f64,
-    effects: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let mut o = options(rotor, speed_hz, model, modes, substeps, tolerance, control_period, "linear", 0.0, 0, Some(unbalance_gmm), phase_deg, 9.80665)?;
-    effects_from(effects)?.apply(&mut o, &rotor.rotor)?;
+#[pyo3(signature = (rotor, duration = 0.5, **kwargs))]
+pub fn drop<'py>(py: Python<'py>, rotor: &PyRotor, duration: f64, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let o = spec_from(&SimSpec::drop_defaults(), kwargs)?.options(&rotor.rotor).map_err(to_py)?;
     let report = detached(py, "drop", || run_drop(&rotor.rotor, o, duration))?.map_err(to_py)?;
     report_dict(py, &report)
 }

@@ -23,7 +23,7 @@
 //! unbalance magnitude, unbalance phase, power-loss duration, sensor-noise seed — always all
 //! five, so overriding one range does not shift the others.
 
-use super::config::{ActionMode, EnvConfig, Range, Scenario, Task};
+use super::config::{range_arg, ActionMode, RangeArg, EnvConfig, Range, Scenario, Task};
 use super::observation::{self, ObsInputs};
 use super::reward::{reward_terms, RewardTerms};
 use crate::control::LinearController;
@@ -35,24 +35,50 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
-/// Overrides of the configured scenario for one reset (`reset(options=...)`).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+/// Overrides of the configured scenario for one reset (`reset(options=...)`), user units as in
+/// [`Scenario`]; a number fixes the value. The aliases `speed_hz`, `unbalance_gmm`,
+/// `phase_deg` and `power_loss_s` name the same ranges.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields, default)]
 pub struct ResetOptions {
-    pub speed: Option<Range>,
-    pub unbalance: Option<Range>,
-    pub phase: Option<Range>,
-    pub power_loss: Option<Range>,
-    pub fault: Option<FaultMode>,
+    /// Spin speed (Hz).
+    #[serde(alias = "speed_hz", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["speed_hz"]))]
+    pub speed_range_hz: Option<Range>,
+    /// Unbalance magnitude (g mm).
+    #[serde(alias = "unbalance_gmm", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["unbalance_gmm"]))]
+    pub unbalance_range_gmm: Option<Range>,
+    /// Unbalance phase (deg).
+    #[serde(alias = "phase_deg", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["phase_deg"]))]
+    pub phase_range_deg: Option<Range>,
+    /// Fault duration (s).
+    #[serde(alias = "power_loss_s", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["power_loss_s"]))]
+    pub power_loss_range_s: Option<Range>,
+    /// "power_loss" or "controller_trip".
+    pub fault_mode: Option<FaultMode>,
 }
 
 impl ResetOptions {
+    /// `options` (a JSON object, user units); errors name the key.
+    pub fn from_json(options: serde_json::Value) -> Result<Self, RotorError> {
+        super::config::from_value(options)
+    }
+
+    /// JSON schema of the options (with each range's `aliases`).
+    pub fn schema() -> serde_json::Value {
+        crate::schema::schema::<Self>()
+    }
+
     pub fn apply(&self, base: &Scenario) -> Result<Scenario, RotorError> {
         let s = Scenario {
-            speed: self.speed.unwrap_or(base.speed),
-            unbalance: self.unbalance.unwrap_or(base.unbalance),
-            phase: self.phase.unwrap_or(base.phase),
-            power_loss: self.power_loss.unwrap_or(base.power_loss),
-            fault: self.fault.unwrap_or(base.fault),
+            speed_range_hz: self.speed_range_hz.unwrap_or(base.speed_range_hz),
+            unbalance_range_gmm: self.unbalance_range_gmm.unwrap_or(base.unbalance_range_gmm),
+            phase_range_deg: self.phase_range_deg.unwrap_or(base.phase_range_deg),
+            power_loss_range_s: self.power_loss_range_s.unwrap_or(base.power_loss_range_s),
+            fault_mode: self.fault_mode.unwrap_or(base.fault_mode),
         };
         s.validate()?;
         Ok(s)
@@ -158,13 +184,13 @@ impl Episode {
         if baseline.dimensions() != (p, p) {
             return Err(RotorError::InvalidArgument { name: "baseline", expected: format!("a controller with {p} sensor inputs and {p} current outputs"), got: format!("{:?}", baseline.dimensions()) });
         }
-        if (sim.options().control_period - config.control_period).abs() > 1e-15 * config.control_period {
-            return Err(RotorError::InvalidArgument { name: "control_period", expected: format!("the simulation's period {}", sim.options().control_period), got: config.control_period.to_string() });
+        if (sim.options().control_period - config.control_period_s).abs() > 1e-15 * config.control_period_s {
+            return Err(RotorError::InvalidArgument { name: "control_period", expected: format!("the simulation's period {}", sim.options().control_period), got: config.control_period_s.to_string() });
         }
         let max_current: Vec<f64> = rotor.ambs.iter().flat_map(|a| [a.max_current, a.max_current]).collect();
         let clearance = rotor.tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min);
         let n_tdb = rotor.tdbs.len();
-        let dim = observation::obs_dim(p, sim.structure().n(), config.privileged);
+        let dim = observation::obs_dim(p, sim.structure().n(), config.privileged_obs);
         Ok(Self {
             run: RunState {
                 rng: ChaCha8Rng::seed_from_u64(0),
@@ -241,7 +267,7 @@ impl Episode {
     /// Starts an episode (see the module docs). On a divergence during the reset phases the
     /// episode is flagged diverged and its first step ends it.
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), RotorError> {
-        let scenario = options.apply(&self.config.scenario)?;
+        let scenario = options.apply(&self.config.scenario)?.si();
         if let Some(s) = seed {
             self.run.rng = ChaCha8Rng::seed_from_u64(s);
         }
@@ -269,7 +295,7 @@ impl Episode {
             Task::Drop => {
                 self.sim.levitate_static()?;
                 self.read_sensors_fresh();
-                for _ in 0..self.config.periods(self.config.settle_time) {
+                for _ in 0..self.config.periods(self.config.settle_time_s) {
                     crate::interrupt::check("reset")?;
                     let y = DVector::from_column_slice(&self.run.sensors);
                     let u = self.baseline.output(&y);
@@ -310,7 +336,7 @@ impl Episode {
     pub fn step(&mut self, action: &[f64]) {
         if self.run.diverged {
             // Diverged in the reset phases (or stepped on after the end): end with the penalty.
-            self.run.record.terms = RewardTerms { termination: -self.config.reward.termination_penalty, ..Default::default() };
+            self.run.record.terms = RewardTerms { termination: -self.config.reward_weights.termination_penalty, ..Default::default() };
             self.run.record.reward = self.run.record.terms.total();
             self.run.record.terminated = true;
             self.run.record.diverged = true;
@@ -442,20 +468,20 @@ impl Episode {
         let centred = self.run.sensors.chunks(2).all(|xy| xy[0].hypot(xy[1]) < tol);
         r.levitated = powered && !self.run.diverged && !contact && centred;
         self.run.levitated_steps = if r.levitated { self.run.levitated_steps + 1 } else { 0 };
-        r.levitated_time = self.run.levitated_steps as f64 * self.config.control_period;
-        r.is_success = r.levitated && r.levitated_time + 1e-12 >= self.config.success_hold_time;
+        r.levitated_time = self.run.levitated_steps as f64 * self.config.control_period_s;
+        r.is_success = r.levitated && r.levitated_time + 1e-12 >= self.config.success_hold_time_s;
         r.power_on = self.run.power_on;
         r.diverged = self.run.diverged;
-        r.time_since_power = if self.run.power_on { self.run.steps_since_power as f64 * self.config.control_period } else { 0.0 };
-        r.terms = reward_terms(&self.config.reward, &self.run.sensors, c, &r.peak_forces, self.sim.currents(), &self.max_current, r.levitated);
-        let over_limit = r.peak_forces.iter().any(|&f| f > self.config.force_limit);
+        r.time_since_power = if self.run.power_on { self.run.steps_since_power as f64 * self.config.control_period_s } else { 0.0 };
+        r.terms = reward_terms(&self.config.reward_weights, &self.run.sensors, c, &r.peak_forces, self.sim.currents(), &self.max_current, r.levitated);
+        let over_limit = r.peak_forces.iter().any(|&f| f > self.config.force_limit_n);
         r.terminated = self.run.diverged || over_limit;
         if r.terminated {
-            r.terms.termination = -self.config.reward.termination_penalty;
+            r.terms.termination = -self.config.reward_weights.termination_penalty;
         }
         r.reward = r.terms.total();
         if !r.reward.is_finite() {
-            r.terms = RewardTerms { termination: -self.config.reward.termination_penalty, ..Default::default() };
+            r.terms = RewardTerms { termination: -self.config.reward_weights.termination_penalty, ..Default::default() };
             r.reward = r.terms.total();
             r.terminated = true;
             r.diverged = true;
@@ -474,10 +500,10 @@ impl Episode {
             // rotor file makes the speed a state ([spin]).
             spin: self.sim.spin(),
             power_on: self.run.power_on,
-            time_since_power: self.run.steps_since_power as f64 * self.config.control_period,
-            control_period: self.config.control_period,
+            time_since_power: self.run.steps_since_power as f64 * self.config.control_period_s,
+            control_period: self.config.control_period_s,
             clearance: self.clearance,
-            state: self.config.privileged.then(|| (q.as_slice(), v.as_slice())),
+            state: self.config.privileged_obs.then(|| (q.as_slice(), v.as_slice())),
         };
         let mut fresh = vec![0.0f32; self.run.obs.len()];
         if observation::write(&inputs, &mut fresh) {
@@ -488,7 +514,7 @@ impl Episode {
             self.run.record.diverged = true;
             if !self.run.record.terminated {
                 self.run.record.terminated = true;
-                self.run.record.terms.termination = -self.config.reward.termination_penalty;
+                self.run.record.terms.termination = -self.config.reward_weights.termination_penalty;
                 self.run.record.reward = self.run.record.terms.total();
             }
         }
@@ -501,14 +527,10 @@ mod tests {
     //! is off, the impact split at power return, the force-limit termination, controller trips.
 
     use super::*;
-    use crate::env::config::RewardWeights;
     use crate::fe::dofs::{index, Dof};
     use crate::forces::loads::STANDARD_GRAVITY;
-    use crate::model::Unbalance;
     use crate::presets;
-    use crate::sim::{ModelKind, SimOptions};
     use nalgebra::DMatrix;
-    use std::f64::consts::PI;
 
     const T: f64 = 1e-3;
     /// Index of the power flag in the observation (p = 6 axes): 3p + 1.
@@ -519,21 +541,11 @@ mod tests {
     fn config(power_loss_in_reset: bool, power_loss: f64, fault: FaultMode) -> EnvConfig {
         EnvConfig {
             task: Task::Drop,
-            action_mode: ActionMode::Direct,
-            scenario: Scenario { speed: [2.0 * PI * 50.0; 2], unbalance: [0.0; 2], phase: [0.0; 2], power_loss: [power_loss; 2], fault },
-            control_period: T,
-            substeps: 100,
-            modes: 32,
-            free_flight: true,
-            settle_time: 0.01,
+            scenario: Scenario { speed_range_hz: [50.0; 2], unbalance_range_gmm: [0.0; 2], phase_range_deg: [0.0; 2], power_loss_range_s: [power_loss; 2], fault_mode: fault },
+            control_period_s: T,
             power_loss_in_reset,
-            residual_scale: 0.2,
-            sensor_noise: 0.0,
-            levitated_tolerance: 0.25,
-            success_hold_time: 0.05,
-            force_limit: 100e3,
-            privileged: false,
-            reward: RewardWeights::default(),
+            sensor_noise_m: 0.0,
+            ..EnvConfig::default()
         }
     }
 
@@ -544,15 +556,7 @@ mod tests {
     }
 
     fn episode_of(rotor: crate::model::Rotor, config: EnvConfig) -> Episode {
-        let options = SimOptions {
-            control_period: config.control_period,
-            model: ModelKind::Reduced { modes: config.modes, substeps: config.substeps },
-            sensor_noise: config.sensor_noise,
-            free_flight: config.free_flight,
-            unbalance: rotor.unbalance.map(|u| Unbalance { magnitude: 0.0, ..u }),
-            ..SimOptions::for_rotor(&rotor)
-        };
-        let sim = Simulation::new(&rotor, options).unwrap();
+        let sim = Simulation::new(&rotor, config.sim_options(&rotor)).unwrap();
         let u0 = sim.clone().levitate_static().unwrap();
         let p = u0.len();
         let baseline = LinearController::new(
@@ -705,11 +709,11 @@ mod tests {
     #[test]
     fn force_limit_terminates_the_step_that_exceeds_it() {
         let limit = 15e3;
-        let mut limited = episode(EnvConfig { force_limit: limit, ..config(false, 0.04, FaultMode::PowerLoss) });
+        let mut limited = episode(EnvConfig { force_limit_n: limit, ..config(false, 0.04, FaultMode::PowerLoss) });
         let mut free = episode(config(false, 0.04, FaultMode::PowerLoss));
         reset(&mut limited);
         reset(&mut free);
-        let penalty = limited.config().reward.termination_penalty;
+        let penalty = limited.config().reward_weights.termination_penalty;
         let (mut terminated, mut below) = (0, 0);
         for step in 0..80 {
             limited.step(&[0.0; 6]);
@@ -743,7 +747,7 @@ mod tests {
     fn controller_trip_episodes_keep_the_negative_stiffness() {
         let rest = |fault: FaultMode| {
             let mut cfg = config(false, 0.3, fault);
-            cfg.scenario.speed = [0.0; 2];
+            cfg.scenario.speed_range_hz = [0.0; 2];
             let mut rotor = presets::load("paper").unwrap();
             rotor.damping.alpha = 200.0;
             let mut ep = episode_of(rotor, cfg);

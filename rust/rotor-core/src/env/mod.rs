@@ -11,5 +11,5 @@ pub mod pool;
 pub mod reward;
 
 pub use batch::{Autoreset, Batch, EnvInfo};
-pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, Task};
+pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, ScenarioSi, Task};
 pub use episode::{Episode, EpisodeParams, ResetOptions, StepRecord};

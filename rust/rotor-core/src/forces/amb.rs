@@ -17,7 +17,8 @@
 use crate::model::Amb;
 
 /// Which AMB force law to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum AmbForceModel {
     /// f = k_s x + k_i i: the paper's model; exact at the centre, no saturation of the flux.
     #[default]
@@ -28,7 +29,8 @@ pub enum AmbForceModel {
 }
 
 /// State of the AMB system.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
 pub enum FaultMode {
     /// Amplifiers powered, controller running.
     #[default]

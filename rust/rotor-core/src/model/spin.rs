@@ -1,7 +1,7 @@
 use serde::Serialize;
 
 /// What turns the rotor while its speed is a state ([`SpinDynamics`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SpinDrive {
     /// The motor drive holds the speed while the AMBs are powered and controlled (fault mode
@@ -9,6 +9,7 @@ pub enum SpinDrive {
     /// trip (the drive and the AMB amplifiers lose power together), and is held again at the
     /// value it fell to when the power returns. Default.
     #[default]
+    #[serde(alias = "hold")]
     HoldWhilePowered,
     /// No speed control at all: the speed always follows the torques below.
     Free,

@@ -10,10 +10,12 @@ pub mod options;
 mod recording;
 pub mod reduction;
 pub mod shared_cache;
+pub mod spec;
 mod simulation;
 pub mod structure;
 
 pub use linear_model::LinearModel;
 pub use options::{ModelKind, SimOptions};
 pub use recording::Recording;
+pub use spec::SimSpec;
 pub use simulation::{EnergyLog, SimError, SimSnapshot, Simulation, SpinState, TdbStats};
