@@ -145,101 +145,162 @@ const PLAIN_TABLES: [&str; 4] = ["material", "damping", "unbalance", "spin"];
 /// modal analysis. Larger files are refused before anything is allocated.
 pub const MAX_ELEMENTS: i64 = 1000;
 
-/// Largest accepted value of a key (SI): values beyond can only be a unit or typing mistake, and
-/// would overflow the FE matrices (a 1e308 m length) or wreck their conditioning (a 1e200 kg
-/// disc). Generous: several orders of magnitude above any machine this model describes.
-fn upper_bound(key: &str) -> f64 {
-    match key {
-        "length" => 100.0,
-        "outer_diameter" | "inner_diameter" => 10.0,
-        "added_mass_per_length" => 1e6,
-        "youngs_modulus" | "shear_modulus" => 1e13,
-        "density" => 1e5,
-        "mass" => 1e6,
-        "polar_inertia" | "diametral_inertia" => 1e7,
-        "rayleigh_alpha" => 1e6,
-        "rayleigh_beta" => 1.0,
-        "kxx" | "kyy" | "support_stiffness" | "displacement_stiffness" => 1e13,
-        "cxx" | "cyy" | "support_damping" => 1e10,
-        "current_stiffness" => 1e8,
-        "max_current" | "bias_current" => 1e4,
-        "air_gap" | "clearance" => 0.1,
-        "radius" => 10.0,
-        "contact_stiffness" => 1e16,
-        "contact_exponent" | "damping_exponent" => 10.0,
-        "contact_parameter" => 1e3,
-        "switch_sharpness" => 1e16,
-        "friction_dynamic" | "friction_static" => 10.0,
-        "friction_velocity" => 1e3,
-        "magnitude" => 1e3,
-        "drive_torque" => 1e7,
-        "windage_coefficient" => 1e3,
-        "inductance" => 10.0,
-        "resistance" => 1e3,
-        "bus_voltage" => 1e5,
-        "current_loop_bandwidth" => 1e6,
-        "race_inertia" => 1e3,
-        "bearing_friction" => 1.0,
-        "race_drag_torque" => 1e6,
-        "race_viscous_drag" => 1e6,
-        _ => f64::INFINITY,
-    }
+/// What a key accepts; the check [`Ctx::number`] (and the node, count and string checks) apply.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Accepts {
+    /// A finite number > 0, at most `max`.
+    Positive,
+    /// A finite number ≥ 0, at most `max`.
+    NonNegative,
+    /// A finite number of magnitude at most `max`.
+    Finite,
+    /// An integer node number from 0 to the last node.
+    Node,
+    /// A positive integer number of shaft elements (the model-size bound [`MAX_ELEMENTS`] applies).
+    Count,
+    /// A non-empty string, or one of the values named in `expected`.
+    Text,
+}
+
+/// Whether an entry must give a key.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Need {
+    Required,
+    /// May be left out: the model has no such parameter then (e.g. the bias-flux AMB's air gap).
+    Optional,
+    /// A default applies when left out (from [`crate::model`]; a shaft's material keys default
+    /// to [material]).
+    Defaulted,
+}
+
+/// One key of a rotor-file table: the only place that says what it accepts. `max` is the largest
+/// accepted value (SI): values beyond can only be a unit or typing mistake, and would overflow the
+/// FE matrices (a 1e308 m length) or wreck their conditioning (a 1e200 kg disc); generous, several
+/// orders of magnitude above any machine this model describes. `expected` is what error messages
+/// say the key expects (missing key, wrong type, bad value).
+#[derive(Debug)]
+struct Key {
+    name: &'static str,
+    accepts: Accepts,
+    need: Need,
+    max: f64,
+    expected: &'static str,
+}
+
+const fn row(name: &'static str, accepts: Accepts, need: Need, max: f64, expected: &'static str) -> Key {
+    Key { name, accepts, need, max, expected }
+}
+
+use Accepts::{Count, Finite, NonNegative, Node, Positive, Text};
+use Need::{Defaulted, Optional, Required};
+const UNBOUNDED: f64 = f64::INFINITY;
+const NODE: &str = "an integer node number from 0 to the last node";
+
+/// Top-level keys.
+const TOP_KEYS: &[Key] = &[row("name", Text, Required, UNBOUNDED, "a string")];
+/// `[material]`: the defaults of every `[[shaft]]` entry.
+const MATERIAL_KEYS: &[Key] = &[
+    row("youngs_modulus", Positive, Optional, 1e13, "a positive modulus in Pa"),
+    row("shear_modulus", Positive, Optional, 1e13, "a positive modulus in Pa"),
+    row("density", Positive, Optional, 1e5, "a positive density in kg/m^3"),
+];
+const SHAFT_KEYS: &[Key] = &[
+    row("length", Positive, Required, 100.0, "a positive length in m"),
+    row("outer_diameter", Positive, Required, 10.0, "a positive diameter in m"),
+    row("inner_diameter", NonNegative, Defaulted, 10.0, "a diameter in m, >= 0 and below outer_diameter"),
+    row("count", Count, Defaulted, UNBOUNDED, "a positive integer number of elements"),
+    row("added_mass_per_length", NonNegative, Defaulted, 1e6, "a mass per length in kg/m, >= 0"),
+    row("youngs_modulus", Positive, Defaulted, 1e13, "a positive modulus in Pa"),
+    row("shear_modulus", Positive, Defaulted, 1e13, "a positive modulus in Pa"),
+    row("density", Positive, Defaulted, 1e5, "a positive density in kg/m^3"),
+];
+const DISC_KEYS: &[Key] = &[
+    row("node", Node, Required, UNBOUNDED, NODE),
+    row("mass", Positive, Required, 1e6, "a positive mass in kg"),
+    row("polar_inertia", NonNegative, Required, 1e7, "a moment of inertia in kg m^2, >= 0"),
+    row("diametral_inertia", NonNegative, Required, 1e7, "a moment of inertia in kg m^2, >= 0"),
+];
+const DAMPING_KEYS: &[Key] = &[
+    row("rayleigh_alpha", NonNegative, Defaulted, 1e6, "a mass-proportional damping coefficient in 1/s, >= 0"),
+    row("rayleigh_beta", NonNegative, Defaulted, 1.0, "a stiffness-proportional damping coefficient in s, >= 0"),
+];
+const SUPPORT_KEYS: &[Key] = &[
+    row("node", Node, Required, UNBOUNDED, NODE),
+    row("kxx", NonNegative, Required, 1e13, "a stiffness in N/m, >= 0"),
+    row("kyy", NonNegative, Required, 1e13, "a stiffness in N/m, >= 0"),
+    row("cxx", NonNegative, Defaulted, 1e10, "a damping coefficient in N s/m, >= 0"),
+    row("cyy", NonNegative, Defaulted, 1e10, "a damping coefficient in N s/m, >= 0"),
+];
+const AMB_KEYS: &[Key] = &[
+    row("name", Text, Required, UNBOUNDED, "a string"),
+    row("node", Node, Required, UNBOUNDED, NODE),
+    row("sensor_node", Node, Required, UNBOUNDED, NODE),
+    row("displacement_stiffness", Positive, Defaulted, 1e13, "a positive displacement stiffness factor in N/m"),
+    row("current_stiffness", Positive, Defaulted, 1e8, "a positive current stiffness factor in N/A"),
+    row("max_current", Positive, Required, 1e4, "a positive current limit in A"),
+    row("air_gap", Positive, Optional, 0.1, "a positive air gap in m"),
+    row("bias_current", Positive, Optional, 1e4, "a positive bias current in A"),
+    row("inductance", Positive, Optional, 10.0, "a positive coil inductance in H"),
+    row("resistance", NonNegative, Defaulted, 1e3, "a coil resistance in ohm, >= 0"),
+    row("bus_voltage", Positive, Defaulted, 1e5, "a positive bus voltage in V"),
+    row("current_loop", Text, Defaulted, UNBOUNDED, "'ideal' or 'pi'"),
+    row("current_loop_bandwidth", Positive, Defaulted, 1e6, "a positive current-loop bandwidth in Hz"),
+];
+const TDB_KEYS: &[Key] = &[
+    row("name", Text, Required, UNBOUNDED, "a string"),
+    row("node", Node, Required, UNBOUNDED, NODE),
+    row("radius", Positive, Required, 10.0, "a positive journal radius in m"),
+    row("clearance", Positive, Defaulted, 0.1, "a positive radial clearance in m"),
+    row("support_stiffness", Positive, Defaulted, 1e13, "a positive stiffness in N/m"),
+    row("support_damping", NonNegative, Defaulted, 1e10, "a damping coefficient in N s/m, >= 0"),
+    row("contact_stiffness", Positive, Defaulted, 1e16, "a positive contact stiffness in N/m^p"),
+    row("contact_exponent", Positive, Defaulted, 10.0, "a positive exponent"),
+    row("damping_exponent", Positive, Defaulted, 10.0, "a positive exponent"),
+    row("contact_parameter", NonNegative, Defaulted, 1e3, "a contact parameter lambda >= 0"),
+    row("switch_sharpness", Positive, Defaulted, 1e16, "a positive continuity parameter gamma_k in 1/m"),
+    row("friction_dynamic", NonNegative, Defaulted, 10.0, "a friction coefficient >= 0 and <= friction_static"),
+    row("friction_static", NonNegative, Defaulted, 10.0, "a friction coefficient >= friction_dynamic"),
+    row("friction_velocity", Positive, Defaulted, 1e3, "a positive regularisation velocity in m/s"),
+    row("kind", Text, Defaulted, UNBOUNDED, "'sleeve' or 'rolling'"),
+    row("race_inertia", Positive, Defaulted, 1e3, "a positive race polar inertia in kg m^2"),
+    row("bearing_friction", NonNegative, Defaulted, 1.0, "a rolling friction coefficient mu_b >= 0"),
+    row("race_drag_torque", NonNegative, Defaulted, 1e6, "a drag torque in N m, >= 0"),
+    row("race_viscous_drag", NonNegative, Defaulted, 1e6, "a viscous drag coefficient in N m s, >= 0"),
+];
+const UNBALANCE_KEYS: &[Key] = &[
+    row("node", Node, Required, UNBOUNDED, NODE),
+    row("magnitude", NonNegative, Required, 1e3, "an unbalance m e in kg m, >= 0"),
+    row("phase", Finite, Defaulted, UNBOUNDED, "a phase in rad"),
+];
+const SPIN_KEYS: &[Key] = &[
+    row("drive", Text, Defaulted, UNBOUNDED, "'hold_while_powered' or 'free'"),
+    row("drive_torque", Finite, Defaulted, 1e7, "a torque in N m (negative brakes), |value| bounded"),
+    row("windage_coefficient", NonNegative, Defaulted, 1e3, "a windage coefficient c_w in N m s^2, >= 0"),
+    row("polar_inertia", Positive, Optional, 1e7, "a moment of inertia in kg m^2, >= 0"),
+];
+
+/// Every table's keys ("": the top level).
+const TABLE_KEYS: [(&str, &[Key]); 10] = [
+    ("", TOP_KEYS), ("material", MATERIAL_KEYS), ("shaft", SHAFT_KEYS), ("disc", DISC_KEYS), ("damping", DAMPING_KEYS),
+    ("support", SUPPORT_KEYS), ("amb", AMB_KEYS), ("tdb", TDB_KEYS), ("unbalance", UNBALANCE_KEYS), ("spin", SPIN_KEYS),
+];
+
+fn keys_of(table: &str) -> &'static [Key] {
+    TABLE_KEYS.iter().find(|(name, _)| *name == table).map_or(&[], |(_, keys)| keys)
+}
+
+/// The row of `key` in `table` (None for a key no table has).
+fn key_spec(table: &str, key: &str) -> Option<&'static Key> {
+    keys_of(table).iter().find(|k| k.name == key)
 }
 
 /// What a key expects, for error messages (missing key, wrong type, bad value).
-fn expected_for(key: &str) -> &'static str {
-    match key {
-        "name" => "a string",
-        "length" => "a positive length in m",
-        "outer_diameter" => "a positive diameter in m",
-        "inner_diameter" => "a diameter in m, >= 0 and below outer_diameter",
-        "count" => "a positive integer number of elements",
-        "added_mass_per_length" => "a mass per length in kg/m, >= 0",
-        "youngs_modulus" | "shear_modulus" => "a positive modulus in Pa",
-        "density" => "a positive density in kg/m^3",
-        "node" | "sensor_node" => "an integer node number from 0 to the last node",
-        "mass" => "a positive mass in kg",
-        "polar_inertia" | "diametral_inertia" => "a moment of inertia in kg m^2, >= 0",
-        "rayleigh_alpha" => "a mass-proportional damping coefficient in 1/s, >= 0",
-        "rayleigh_beta" => "a stiffness-proportional damping coefficient in s, >= 0",
-        "kxx" | "kyy" => "a stiffness in N/m, >= 0",
-        "cxx" | "cyy" => "a damping coefficient in N s/m, >= 0",
-        "displacement_stiffness" => "a positive displacement stiffness factor in N/m",
-        "current_stiffness" => "a positive current stiffness factor in N/A",
-        "max_current" => "a positive current limit in A",
-        "air_gap" => "a positive air gap in m",
-        "bias_current" => "a positive bias current in A",
-        "clearance" => "a positive radial clearance in m",
-        "radius" => "a positive journal radius in m",
-        "support_stiffness" => "a positive stiffness in N/m",
-        "support_damping" => "a damping coefficient in N s/m, >= 0",
-        "contact_stiffness" => "a positive contact stiffness in N/m^p",
-        "contact_exponent" | "damping_exponent" => "a positive exponent",
-        "contact_parameter" => "a contact parameter lambda >= 0",
-        "switch_sharpness" => "a positive continuity parameter gamma_k in 1/m",
-        "friction_dynamic" => "a friction coefficient >= 0 and <= friction_static",
-        "friction_static" => "a friction coefficient >= friction_dynamic",
-        "friction_velocity" => "a positive regularisation velocity in m/s",
-        "magnitude" => "an unbalance m e in kg m, >= 0",
-        "phase" => "a phase in rad",
-        "drive" => "'hold_while_powered' or 'free'",
-        "drive_torque" => "a torque in N m (negative brakes), |value| bounded",
-        "windage_coefficient" => "a windage coefficient c_w in N m s^2, >= 0",
-        "inductance" => "a positive coil inductance in H",
-        "resistance" => "a coil resistance in ohm, >= 0",
-        "bus_voltage" => "a positive bus voltage in V",
-        "current_loop" => "'ideal' or 'pi'",
-        "current_loop_bandwidth" => "a positive current-loop bandwidth in Hz",
-        "kind" => "'sleeve' or 'rolling'",
-        "race_inertia" => "a positive race polar inertia in kg m^2",
-        "bearing_friction" => "a rolling friction coefficient mu_b >= 0",
-        "race_drag_torque" => "a drag torque in N m, >= 0",
-        "race_viscous_drag" => "a viscous drag coefficient in N m s, >= 0",
-        _ => "a valid value",
-    }
+fn expected_for(table: &str, key: &str) -> &'static str {
+    key_spec(table, key).map_or("a valid value", |k| k.expected)
 }
 
-/// Builds errors that carry the file name and the current table/entry.
+/// Builds errors that carry the file name and the current table/entry, and checks values
+/// against the table's [`Key`] rows.
 struct Ctx<'a> {
     source: &'a str,
     table: &'static str,
@@ -263,50 +324,79 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    fn bad(&self, key: &str, got: impl std::fmt::Display) -> RotorFileError {
-        self.error(Some(key), format!("expected {}, got {got}", expected_for(key)))
+    /// The row of `key` in this table; a key without a row is a bug in this file (debug builds
+    /// panic; release builds check it as an unbounded finite number).
+    fn spec(&self, key: &str) -> &'static Key {
+        const UNKNOWN: Key = row("", Finite, Optional, UNBOUNDED, "a valid value");
+        key_spec(self.table, key).unwrap_or_else(|| {
+            debug_assert!(false, "no row for key '{key}' in the keys of [{}]", self.table);
+            &UNKNOWN
+        })
     }
 
-    fn required<T: Copy>(&self, key: &str, value: Option<T>) -> Result<T, RotorFileError> {
-        value.ok_or_else(|| {
-            self.error(Some(key), format!("required key is missing; expected {}", expected_for(key)))
-        })
+    fn expected(&self, key: &str) -> &'static str {
+        self.spec(key).expected
+    }
+
+    fn bad(&self, key: &str, got: impl std::fmt::Display) -> RotorFileError {
+        self.error(Some(key), format!("expected {}, got {got}", self.expected(key)))
+    }
+
+    fn present<T>(&self, key: &str, value: Option<T>) -> Result<T, RotorFileError> {
+        value.ok_or_else(|| self.error(Some(key), format!("required key is missing; expected {}", self.expected(key))))
+    }
+
+    /// A required number, checked as its row says.
+    fn required(&self, key: &str, value: Option<f64>) -> Result<f64, RotorFileError> {
+        debug_assert_eq!(self.spec(key).need, Required, "[{}] {key}", self.table);
+        self.number(key, self.present(key, value)?)
+    }
+
+    /// A number with a default, checked as its row says (the default too).
+    fn or(&self, key: &str, value: Option<f64>, default: f64) -> Result<f64, RotorFileError> {
+        debug_assert_eq!(self.spec(key).need, Defaulted, "[{}] {key}", self.table);
+        self.number(key, value.unwrap_or(default))
+    }
+
+    /// An optional number, checked as its row says when given.
+    fn optional(&self, key: &str, value: Option<f64>) -> Result<Option<f64>, RotorFileError> {
+        debug_assert_eq!(self.spec(key).need, Optional, "[{}] {key}", self.table);
+        value.map(|v| self.number(key, v)).transpose()
+    }
+
+    /// `v` checked against the key's row: sign, finiteness and [`Key::max`].
+    fn number(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
+        match self.spec(key).accepts {
+            Positive if v.is_finite() && v > 0.0 => self.bounded(key, v),
+            NonNegative if v.is_finite() && v >= 0.0 => self.bounded(key, v),
+            Finite if v.is_finite() => self.bounded(key, v.abs()).map(|_| v),
+            accepts => {
+                debug_assert!(matches!(accepts, Positive | NonNegative | Finite), "[{}] {key} is not a number", self.table);
+                Err(self.bad(key, v))
+            }
+        }
+    }
+
+    /// At most the key's [`Key::max`].
+    fn bounded(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
+        let limit = self.spec(key).max;
+        if v <= limit {
+            Ok(v)
+        } else {
+            Err(self.error(Some(key), format!("expected {}, at most {limit:e} (a larger value can only be a mistake of units), got {v}", self.expected(key))))
+        }
     }
 
     fn required_string(&self, key: &str, value: &Option<String>) -> Result<String, RotorFileError> {
         match value {
             Some(s) if !s.trim().is_empty() => Ok(s.clone()),
             Some(_) => Err(self.bad(key, "an empty string")),
-            None => Err(self.error(Some(key), format!("required key is missing; expected {}", expected_for(key)))),
+            None => Err(self.error(Some(key), format!("required key is missing; expected {}", self.expected(key)))),
         }
-    }
-
-    /// Finite and > 0.
-    fn positive(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
-        if v.is_finite() && v > 0.0 { self.bounded(key, v) } else { Err(self.bad(key, v)) }
-    }
-
-    /// Finite and ≥ 0.
-    fn non_negative(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
-        if v.is_finite() && v >= 0.0 { self.bounded(key, v) } else { Err(self.bad(key, v)) }
-    }
-
-    /// At most [`upper_bound`] of the key.
-    fn bounded(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
-        let limit = upper_bound(key);
-        if v <= limit {
-            Ok(v)
-        } else {
-            Err(self.error(Some(key), format!("expected {}, at most {limit:e} (a larger value can only be a mistake of units), got {v}", expected_for(key))))
-        }
-    }
-
-    fn finite(&self, key: &str, v: f64) -> Result<f64, RotorFileError> {
-        if v.is_finite() { Ok(v) } else { Err(self.bad(key, v)) }
     }
 
     fn node(&self, key: &str, v: Option<i64>, n_nodes: usize) -> Result<usize, RotorFileError> {
-        let v = self.required(key, v)?;
+        let v = self.present(key, v)?;
         if v >= 0 && (v as u64) < n_nodes as u64 {
             Ok(v as usize)
         } else {
@@ -373,7 +463,7 @@ fn deserialize(text: &str, source: &str) -> Result<FileRotor, RotorFileError> {
             key = Some(name.to_string());
             format!("unknown key{}", tail.replace('`', "'"))
         } else if let Some(k) = key.as_deref() {
-            format!("expected {}, got {}", expected_for(k), msg.replace('`', "'"))
+            format!("expected {}, got {}", expected_for(&table, k), msg.replace('`', "'"))
         } else {
             msg.replace('`', "'")
         };
@@ -402,30 +492,58 @@ fn line_of(text: &str, span: Option<std::ops::Range<usize>>) -> String {
 }
 
 fn validate(raw: FileRotor, source: &str) -> Result<Rotor, RotorFileError> {
-    let top = Ctx::new(source, "", None);
-    let name = top.required_string("name", &raw.name)?;
+    let name = Ctx::new(source, "", None).required_string("name", &raw.name)?;
     let default_material = raw.material.unwrap_or_default();
-    let mat_ctx = Ctx::new(source, "material", None);
-    for (key, v) in [
-        ("youngs_modulus", default_material.youngs_modulus),
-        ("shear_modulus", default_material.shear_modulus),
-        ("density", default_material.density),
-    ] {
-        if let Some(v) = v {
-            mat_ctx.positive(key, v)?;
-        }
+    check_material(&Ctx::new(source, "material", None), &default_material)?;
+    let elements = shaft_elements(source, &raw.shaft.unwrap_or_default(), &default_material)?;
+    let n_nodes = elements.len() + 1;
+    let discs = each(source, "disc", raw.disc, |ctx, d| disc(ctx, d, n_nodes))?;
+    let damping = match raw.damping {
+        None => RayleighDamping::default(),
+        Some(d) => damping(&Ctx::new(source, "damping", None), &d)?,
+    };
+    let supports = each(source, "support", raw.support, |ctx, s| support(ctx, s, n_nodes))?;
+    let mut names: HashSet<String> = HashSet::new(); // of AMBs and TDBs together
+    let ambs = each(source, "amb", raw.amb, |ctx, a| amb(ctx, a, n_nodes, &mut names))?;
+    let mut tdbs: Vec<Tdb> = Vec::new();
+    for (i, t) in raw.tdb.unwrap_or_default().iter().enumerate() {
+        let tdb = tdb(&Ctx::new(source, "tdb", Some(i)), t, n_nodes, &mut names, &tdbs)?;
+        tdbs.push(tdb);
     }
+    let unbalance = raw.unbalance.map(|u| unbalance(&Ctx::new(source, "unbalance", None), &u, n_nodes)).transpose()?;
+    let spin = raw.spin.map(|s| spin(&Ctx::new(source, "spin", None), &s)).transpose()?;
+    Ok(Rotor { name, elements, discs, supports, damping, ambs, tdbs, unbalance, spin })
+}
 
-    let shafts = raw.shaft.unwrap_or_default();
+/// `f` applied to every entry of an array table, with the entry's context.
+fn each<E, T>(
+    source: &str,
+    table: &'static str,
+    entries: Option<Vec<E>>,
+    mut f: impl FnMut(&Ctx, &E) -> Result<T, RotorFileError>,
+) -> Result<Vec<T>, RotorFileError> {
+    let entries = entries.unwrap_or_default();
+    entries.iter().enumerate().map(|(i, e)| f(&Ctx::new(source, table, Some(i)), e)).collect()
+}
+
+fn check_material(ctx: &Ctx, m: &FileMaterial) -> Result<(), RotorFileError> {
+    ctx.optional("youngs_modulus", m.youngs_modulus)?;
+    ctx.optional("shear_modulus", m.shear_modulus)?;
+    ctx.optional("density", m.density)?;
+    Ok(())
+}
+
+/// The `[[shaft]]` entries, each repeated `count` times; the material keys default to [material].
+fn shaft_elements(source: &str, shafts: &[FileShaft], default_material: &FileMaterial) -> Result<Vec<ShaftElement>, RotorFileError> {
     if shafts.is_empty() {
-        return Err(top.error(Some("shaft"), "expected at least one [[shaft]] entry, got none".into()));
+        return Err(Ctx::new(source, "", None).error(Some("shaft"), "expected at least one [[shaft]] entry, got none".into()));
     }
     let mut elements = Vec::new();
     for (i, s) in shafts.iter().enumerate() {
         let ctx = Ctx::new(source, "shaft", Some(i));
-        let length = ctx.positive("length", ctx.required("length", s.length)?)?;
-        let outer = ctx.positive("outer_diameter", ctx.required("outer_diameter", s.outer_diameter)?)?;
-        let inner = ctx.non_negative("inner_diameter", s.inner_diameter.unwrap_or(0.0))?;
+        let length = ctx.required("length", s.length)?;
+        let outer = ctx.required("outer_diameter", s.outer_diameter)?;
+        let inner = ctx.or("inner_diameter", s.inner_diameter, 0.0)?;
         if inner >= outer {
             return Err(ctx.error(
                 Some("inner_diameter"),
@@ -439,15 +557,15 @@ fn validate(raw: FileRotor, source: &str) -> Result<Rotor, RotorFileError> {
         if count > MAX_ELEMENTS - elements.len() as i64 {
             return Err(ctx.error(Some("count"), format!(
                 "expected {}, with at most {MAX_ELEMENTS} shaft elements in the whole rotor (the model is dense: 1000 elements are 4004 DoFs); got {count} here after {} elements before",
-                expected_for("count"), elements.len())));
+                ctx.expected("count"), elements.len())));
         }
-        let added = ctx.non_negative("added_mass_per_length", s.added_mass_per_length.unwrap_or(0.0))?;
+        let added = ctx.or("added_mass_per_length", s.added_mass_per_length, 0.0)?;
         let resolve = |key: &'static str, own: Option<f64>, default: Option<f64>| -> Result<f64, RotorFileError> {
             match own.or(default) {
-                Some(v) => ctx.positive(key, v),
+                Some(v) => ctx.number(key, v),
                 None => Err(ctx.error(
                     Some(key),
-                    format!("required key is missing here and in [material]; expected {}", expected_for(key)),
+                    format!("required key is missing here and in [material]; expected {}", ctx.expected(key)),
                 )),
             }
         };
@@ -468,214 +586,197 @@ fn validate(raw: FileRotor, source: &str) -> Result<Rotor, RotorFileError> {
         let element = ShaftElement { length, outer_diameter: outer, inner_diameter: inner, added_mass_per_length: added, material };
         elements.extend(std::iter::repeat_n(element, count as usize));
     }
-    let n_nodes = elements.len() + 1;
+    Ok(elements)
+}
 
-    let mut discs = Vec::new();
-    for (i, d) in raw.disc.unwrap_or_default().iter().enumerate() {
-        let ctx = Ctx::new(source, "disc", Some(i));
-        discs.push(Disc {
-            node: ctx.node("node", d.node, n_nodes)?,
-            mass: ctx.positive("mass", ctx.required("mass", d.mass)?)?,
-            polar_inertia: ctx.non_negative("polar_inertia", ctx.required("polar_inertia", d.polar_inertia)?)?,
-            diametral_inertia: ctx.non_negative("diametral_inertia", ctx.required("diametral_inertia", d.diametral_inertia)?)?,
-        });
+fn disc(ctx: &Ctx, d: &FileDisc, n_nodes: usize) -> Result<Disc, RotorFileError> {
+    Ok(Disc {
+        node: ctx.node("node", d.node, n_nodes)?,
+        mass: ctx.required("mass", d.mass)?,
+        polar_inertia: ctx.required("polar_inertia", d.polar_inertia)?,
+        diametral_inertia: ctx.required("diametral_inertia", d.diametral_inertia)?,
+    })
+}
+
+fn damping(ctx: &Ctx, d: &FileDamping) -> Result<RayleighDamping, RotorFileError> {
+    Ok(RayleighDamping { alpha: ctx.or("rayleigh_alpha", d.rayleigh_alpha, 0.0)?, beta: ctx.or("rayleigh_beta", d.rayleigh_beta, 0.0)? })
+}
+
+fn support(ctx: &Ctx, s: &FileSupport, n_nodes: usize) -> Result<Support, RotorFileError> {
+    Ok(Support {
+        node: ctx.node("node", s.node, n_nodes)?,
+        kxx: ctx.required("kxx", s.kxx)?,
+        kyy: ctx.required("kyy", s.kyy)?,
+        cxx: ctx.or("cxx", s.cxx, 0.0)?,
+        cyy: ctx.or("cyy", s.cyy, 0.0)?,
+    })
+}
+
+/// `name`, unless another [[amb]] or [[tdb]] has it.
+fn unique(ctx: &Ctx, names: &mut HashSet<String>, name: String) -> Result<String, RotorFileError> {
+    if names.insert(name.clone()) {
+        Ok(name)
+    } else {
+        Err(ctx.error(Some("name"), format!("expected a name not used by another [[amb]] or [[tdb]], got duplicate '{name}'")))
     }
+}
 
-    let damping = match raw.damping {
-        None => RayleighDamping::default(),
-        Some(d) => {
-            let ctx = Ctx::new(source, "damping", None);
-            RayleighDamping {
-                alpha: ctx.non_negative("rayleigh_alpha", d.rayleigh_alpha.unwrap_or(0.0))?,
-                beta: ctx.non_negative("rayleigh_beta", d.rayleigh_beta.unwrap_or(0.0))?,
+fn amb(ctx: &Ctx, a: &FileAmb, n_nodes: usize, names: &mut HashSet<String>) -> Result<Amb, RotorFileError> {
+    let name = unique(ctx, names, ctx.required_string("name", &a.name)?)?;
+    let ks = ctx.or("displacement_stiffness", a.displacement_stiffness, Amb::DEFAULT_DISPLACEMENT_STIFFNESS)?;
+    let ki = ctx.or("current_stiffness", a.current_stiffness, Amb::DEFAULT_CURRENT_STIFFNESS)?;
+    let air_gap = ctx.optional("air_gap", a.air_gap)?;
+    let bias_current = ctx.optional("bias_current", a.bias_current)?;
+    match (air_gap, bias_current) {
+        (Some(g0), Some(i0)) => {
+            // Differential bias-flux AMB: k_i = 4 k0 i0 / g0², k_s = 4 k0 i0² / g0³, so i0/g0 = k_s/k_i.
+            let ratio = ks / ki;
+            if ((i0 / g0) - ratio).abs() > 1e-6 * ratio {
+                return Err(ctx.error(
+                    Some("bias_current"),
+                    format!(
+                        "expected bias_current / air_gap = displacement_stiffness / current_stiffness = {ratio} A/m (bias-flux model consistent with k_s, k_i at the centre), got {} A/m; e.g. bias_current = {} A for air_gap = {g0} m",
+                        i0 / g0,
+                        ratio * g0
+                    ),
+                ));
             }
         }
-    };
-
-    let mut supports = Vec::new();
-    for (i, s) in raw.support.unwrap_or_default().iter().enumerate() {
-        let ctx = Ctx::new(source, "support", Some(i));
-        supports.push(Support {
-            node: ctx.node("node", s.node, n_nodes)?,
-            kxx: ctx.non_negative("kxx", ctx.required("kxx", s.kxx)?)?,
-            kyy: ctx.non_negative("kyy", ctx.required("kyy", s.kyy)?)?,
-            cxx: ctx.non_negative("cxx", s.cxx.unwrap_or(0.0))?,
-            cyy: ctx.non_negative("cyy", s.cyy.unwrap_or(0.0))?,
-        });
+        (None, None) => {}
+        (Some(_), None) => return Err(ctx.error(Some("bias_current"), "required when air_gap is given (nonlinear bias-flux model); expected a positive bias current in A".into())),
+        (None, Some(_)) => return Err(ctx.error(Some("air_gap"), "required when bias_current is given (nonlinear bias-flux model); expected a positive air gap in m".into())),
     }
-
-    let mut names: HashSet<String> = HashSet::new();
-    let mut unique = |ctx: &Ctx, name: String| -> Result<String, RotorFileError> {
-        if names.insert(name.clone()) {
-            Ok(name)
-        } else {
-            Err(ctx.error(Some("name"), format!("expected a name not used by another [[amb]] or [[tdb]], got duplicate '{name}'")))
-        }
+    let amplifier_settings = amplifier_settings(ctx, a)?;
+    let max_current = ctx.required("max_current", a.max_current)?;
+    let mut amb = Amb {
+        name,
+        node: ctx.node("node", a.node, n_nodes)?,
+        sensor_node: ctx.node("sensor_node", a.sensor_node, n_nodes)?,
+        displacement_stiffness: ks,
+        current_stiffness: ki,
+        max_current,
+        air_gap,
+        bias_current,
+        amplifier: None,
     };
+    if let Some(settings) = amplifier_settings {
+        let amp = Amplifier::for_amb(&amb, &settings);
+        // The bus voltage must at least hold the largest current: R i_max <= V_dc.
+        if amp.resistance * amb.max_current > amp.bus_voltage {
+            return Err(ctx.error(Some("bus_voltage"), format!(
+                "expected a bus voltage that can hold max_current: resistance x max_current = {} V <= bus_voltage, got {} V",
+                amp.resistance * amb.max_current, amp.bus_voltage)));
+        }
+        amb.amplifier = Some(amp);
+    }
+    Ok(amb)
+}
 
-    let mut ambs = Vec::new();
-    for (i, a) in raw.amb.unwrap_or_default().iter().enumerate() {
-        let ctx = Ctx::new(source, "amb", Some(i));
-        let name = unique(&ctx, ctx.required_string("name", &a.name)?)?;
-        let ks = ctx.positive("displacement_stiffness", a.displacement_stiffness.unwrap_or(Amb::DEFAULT_DISPLACEMENT_STIFFNESS))?;
-        let ki = ctx.positive("current_stiffness", a.current_stiffness.unwrap_or(Amb::DEFAULT_CURRENT_STIFFNESS))?;
-        let air_gap = a.air_gap.map(|v| ctx.positive("air_gap", v)).transpose()?;
-        let bias_current = a.bias_current.map(|v| ctx.positive("bias_current", v)).transpose()?;
-        match (air_gap, bias_current) {
-            (Some(g0), Some(i0)) => {
-                // Differential bias-flux AMB: k_i = 4 k0 i0 / g0², k_s = 4 k0 i0² / g0³, so i0/g0 = k_s/k_i.
-                let ratio = ks / ki;
-                if ((i0 / g0) - ratio).abs() > 1e-6 * ratio {
-                    return Err(ctx.error(
-                        Some("bias_current"),
-                        format!(
-                            "expected bias_current / air_gap = displacement_stiffness / current_stiffness = {ratio} A/m (bias-flux model consistent with k_s, k_i at the centre), got {} A/m; e.g. bias_current = {} A for air_gap = {g0} m",
-                            i0 / g0,
-                            ratio * g0
-                        ),
-                    ));
+/// The amplifier keys of an [[amb]] entry; None if it has none (ideal currents).
+fn amplifier_settings(ctx: &Ctx, a: &FileAmb) -> Result<Option<AmplifierSettings>, RotorFileError> {
+    let any_amplifier_key = a.inductance.is_some() || a.resistance.is_some() || a.bus_voltage.is_some()
+        || a.current_loop.is_some() || a.current_loop_bandwidth.is_some();
+    if !any_amplifier_key {
+        return Ok(None);
+    }
+    let current_loop = match a.current_loop.as_deref() {
+        None | Some("ideal") => {
+            if a.current_loop_bandwidth.is_some() {
+                return Err(ctx.error(Some("current_loop_bandwidth"), "only with current_loop = 'pi'; expected no current_loop_bandwidth for the ideal current loop".into()));
+            }
+            CurrentLoop::Ideal
+        }
+        Some("pi") => CurrentLoop::Pi {
+            bandwidth_hz: ctx.or("current_loop_bandwidth", a.current_loop_bandwidth, Amplifier::DEFAULT_BANDWIDTH_HZ)?,
+        },
+        Some(other) => return Err(ctx.bad("current_loop", format!("'{other}'"))),
+    };
+    Ok(Some(AmplifierSettings {
+        inductance: ctx.optional("inductance", a.inductance)?,
+        resistance: ctx.or("resistance", a.resistance, Amplifier::DEFAULT_RESISTANCE)?,
+        bus_voltage: ctx.or("bus_voltage", a.bus_voltage, Amplifier::DEFAULT_BUS_VOLTAGE)?,
+        current_loop,
+    }))
+}
+
+/// One [[tdb]] entry; `before` are the entries already read (one TDB per node).
+fn tdb(ctx: &Ctx, t: &FileTdb, n_nodes: usize, names: &mut HashSet<String>, before: &[Tdb]) -> Result<Tdb, RotorFileError> {
+    let name = unique(ctx, names, ctx.required_string("name", &t.name)?)?;
+    let node = ctx.node("node", t.node, n_nodes)?;
+    let radius = ctx.required("radius", t.radius)?;
+    let d = Tdb::default_params(name, node, radius);
+    let tdb = Tdb {
+        clearance: ctx.or("clearance", t.clearance, d.clearance)?,
+        support_stiffness: ctx.or("support_stiffness", t.support_stiffness, d.support_stiffness)?,
+        support_damping: ctx.or("support_damping", t.support_damping, d.support_damping)?,
+        contact_stiffness: ctx.or("contact_stiffness", t.contact_stiffness, d.contact_stiffness)?,
+        contact_exponent: ctx.or("contact_exponent", t.contact_exponent, d.contact_exponent)?,
+        damping_exponent: ctx.or("damping_exponent", t.damping_exponent, d.damping_exponent)?,
+        contact_parameter: ctx.or("contact_parameter", t.contact_parameter, d.contact_parameter)?,
+        switch_sharpness: ctx.or("switch_sharpness", t.switch_sharpness, d.switch_sharpness)?,
+        friction_dynamic: ctx.or("friction_dynamic", t.friction_dynamic, d.friction_dynamic)?,
+        friction_static: ctx.or("friction_static", t.friction_static, d.friction_static)?,
+        friction_velocity: ctx.or("friction_velocity", t.friction_velocity, d.friction_velocity)?,
+        kind: tdb_kind(ctx, t, radius)?,
+        ..d
+    };
+    if tdb.friction_dynamic > tdb.friction_static {
+        return Err(ctx.error(
+            Some("friction_dynamic"),
+            format!("expected friction_dynamic <= friction_static = {}, got {}", tdb.friction_static, tdb.friction_dynamic),
+        ));
+    }
+    if let Some(other) = before.iter().find(|o| o.node == tdb.node) {
+        return Err(ctx.error(Some("node"), format!("expected one [[tdb]] per node, got a second one at node {} (also '{}')", tdb.node, other.name)));
+    }
+    Ok(tdb)
+}
+
+/// `kind` of a [[tdb]] entry, with the race keys of a rolling-element TDB (refused for a sleeve).
+fn tdb_kind(ctx: &Ctx, t: &FileTdb, radius: f64) -> Result<TdbKind, RotorFileError> {
+    match t.kind.as_deref() {
+        None | Some("sleeve") => {
+            for (key, v) in [("race_inertia", t.race_inertia), ("bearing_friction", t.bearing_friction),
+                             ("race_drag_torque", t.race_drag_torque), ("race_viscous_drag", t.race_viscous_drag)] {
+                if v.is_some() {
+                    return Err(ctx.error(Some(key), "only with kind = 'rolling'; expected no race parameters for a sleeve TDB".into()));
                 }
             }
-            (None, None) => {}
-            (Some(_), None) => return Err(ctx.error(Some("bias_current"), "required when air_gap is given (nonlinear bias-flux model); expected a positive bias current in A".into())),
-            (None, Some(_)) => return Err(ctx.error(Some("air_gap"), "required when bias_current is given (nonlinear bias-flux model); expected a positive air gap in m".into())),
+            Ok(TdbKind::Sleeve)
         }
-        let any_amplifier_key = a.inductance.is_some() || a.resistance.is_some() || a.bus_voltage.is_some()
-            || a.current_loop.is_some() || a.current_loop_bandwidth.is_some();
-        let amplifier_settings = if any_amplifier_key {
-            let current_loop = match a.current_loop.as_deref() {
-                None | Some("ideal") => {
-                    if a.current_loop_bandwidth.is_some() {
-                        return Err(ctx.error(Some("current_loop_bandwidth"), "only with current_loop = 'pi'; expected no current_loop_bandwidth for the ideal current loop".into()));
-                    }
-                    CurrentLoop::Ideal
-                }
-                Some("pi") => CurrentLoop::Pi {
-                    bandwidth_hz: ctx.positive("current_loop_bandwidth", a.current_loop_bandwidth.unwrap_or(Amplifier::DEFAULT_BANDWIDTH_HZ))?,
-                },
-                Some(other) => return Err(ctx.bad("current_loop", format!("'{other}'"))),
-            };
-            Some(AmplifierSettings {
-                inductance: a.inductance.map(|v| ctx.positive("inductance", v)).transpose()?,
-                resistance: ctx.non_negative("resistance", a.resistance.unwrap_or(Amplifier::DEFAULT_RESISTANCE))?,
-                bus_voltage: ctx.positive("bus_voltage", a.bus_voltage.unwrap_or(Amplifier::DEFAULT_BUS_VOLTAGE))?,
-                current_loop,
-            })
-        } else {
-            None
-        };
-        let max_current = ctx.positive("max_current", ctx.required("max_current", a.max_current)?)?;
-        let mut amb = Amb {
-            name,
-            node: ctx.node("node", a.node, n_nodes)?,
-            sensor_node: ctx.node("sensor_node", a.sensor_node, n_nodes)?,
-            displacement_stiffness: ks,
-            current_stiffness: ki,
-            max_current,
-            air_gap,
-            bias_current,
-            amplifier: None,
-        };
-        if let Some(settings) = amplifier_settings {
-            let amp = Amplifier::for_amb(&amb, &settings);
-            // The bus voltage must at least hold the largest current: R i_max <= V_dc.
-            if amp.resistance * amb.max_current > amp.bus_voltage {
-                return Err(ctx.error(Some("bus_voltage"), format!(
-                    "expected a bus voltage that can hold max_current: resistance x max_current = {} V <= bus_voltage, got {} V",
-                    amp.resistance * amb.max_current, amp.bus_voltage)));
-            }
-            amb.amplifier = Some(amp);
+        Some("rolling") => {
+            let r = RollingElement::for_journal(radius);
+            Ok(TdbKind::Rolling(RollingElement {
+                race_inertia: ctx.or("race_inertia", t.race_inertia, r.race_inertia)?,
+                bearing_friction: ctx.or("bearing_friction", t.bearing_friction, r.bearing_friction)?,
+                race_drag_torque: ctx.or("race_drag_torque", t.race_drag_torque, r.race_drag_torque)?,
+                race_viscous_drag: ctx.or("race_viscous_drag", t.race_viscous_drag, r.race_viscous_drag)?,
+            }))
         }
-        ambs.push(amb);
+        Some(other) => Err(ctx.bad("kind", format!("'{other}'"))),
     }
+}
 
-    let mut tdbs = Vec::new();
-    for (i, t) in raw.tdb.unwrap_or_default().iter().enumerate() {
-        let ctx = Ctx::new(source, "tdb", Some(i));
-        let name = unique(&ctx, ctx.required_string("name", &t.name)?)?;
-        let node = ctx.node("node", t.node, n_nodes)?;
-        let radius = ctx.positive("radius", ctx.required("radius", t.radius)?)?;
-        let d = Tdb::default_params(name, node, radius);
-        let tdb = Tdb {
-            clearance: ctx.positive("clearance", t.clearance.unwrap_or(d.clearance))?,
-            support_stiffness: ctx.positive("support_stiffness", t.support_stiffness.unwrap_or(d.support_stiffness))?,
-            support_damping: ctx.non_negative("support_damping", t.support_damping.unwrap_or(d.support_damping))?,
-            contact_stiffness: ctx.positive("contact_stiffness", t.contact_stiffness.unwrap_or(d.contact_stiffness))?,
-            contact_exponent: ctx.positive("contact_exponent", t.contact_exponent.unwrap_or(d.contact_exponent))?,
-            damping_exponent: ctx.positive("damping_exponent", t.damping_exponent.unwrap_or(d.damping_exponent))?,
-            contact_parameter: ctx.non_negative("contact_parameter", t.contact_parameter.unwrap_or(d.contact_parameter))?,
-            switch_sharpness: ctx.positive("switch_sharpness", t.switch_sharpness.unwrap_or(d.switch_sharpness))?,
-            friction_dynamic: ctx.non_negative("friction_dynamic", t.friction_dynamic.unwrap_or(d.friction_dynamic))?,
-            friction_static: ctx.non_negative("friction_static", t.friction_static.unwrap_or(d.friction_static))?,
-            friction_velocity: ctx.positive("friction_velocity", t.friction_velocity.unwrap_or(d.friction_velocity))?,
-            kind: match t.kind.as_deref() {
-                None | Some("sleeve") => {
-                    for (key, v) in [("race_inertia", t.race_inertia), ("bearing_friction", t.bearing_friction),
-                                     ("race_drag_torque", t.race_drag_torque), ("race_viscous_drag", t.race_viscous_drag)] {
-                        if v.is_some() {
-                            return Err(ctx.error(Some(key), "only with kind = 'rolling'; expected no race parameters for a sleeve TDB".into()));
-                        }
-                    }
-                    TdbKind::Sleeve
-                }
-                Some("rolling") => {
-                    let r = RollingElement::for_journal(radius);
-                    TdbKind::Rolling(RollingElement {
-                        race_inertia: ctx.positive("race_inertia", t.race_inertia.unwrap_or(r.race_inertia))?,
-                        bearing_friction: ctx.non_negative("bearing_friction", t.bearing_friction.unwrap_or(r.bearing_friction))?,
-                        race_drag_torque: ctx.non_negative("race_drag_torque", t.race_drag_torque.unwrap_or(r.race_drag_torque))?,
-                        race_viscous_drag: ctx.non_negative("race_viscous_drag", t.race_viscous_drag.unwrap_or(r.race_viscous_drag))?,
-                    })
-                }
-                Some(other) => return Err(ctx.bad("kind", format!("'{other}'"))),
-            },
-            ..d
-        };
-        if tdb.friction_dynamic > tdb.friction_static {
-            return Err(ctx.error(
-                Some("friction_dynamic"),
-                format!("expected friction_dynamic <= friction_static = {}, got {}", tdb.friction_static, tdb.friction_dynamic),
-            ));
-        }
-        if let Some(other) = tdbs.iter().find(|o: &&Tdb| o.node == tdb.node) {
-            return Err(ctx.error(Some("node"), format!("expected one [[tdb]] per node, got a second one at node {} (also '{}')", tdb.node, other.name)));
-        }
-        tdbs.push(tdb);
-    }
+fn unbalance(ctx: &Ctx, u: &FileUnbalance, n_nodes: usize) -> Result<Unbalance, RotorFileError> {
+    Ok(Unbalance {
+        node: ctx.node("node", u.node, n_nodes)?,
+        magnitude: ctx.required("magnitude", u.magnitude)?,
+        phase: ctx.or("phase", u.phase, 0.0)?,
+    })
+}
 
-    let unbalance = match raw.unbalance {
-        None => None,
-        Some(u) => {
-            let ctx = Ctx::new(source, "unbalance", None);
-            Some(Unbalance {
-                node: ctx.node("node", u.node, n_nodes)?,
-                magnitude: ctx.non_negative("magnitude", ctx.required("magnitude", u.magnitude)?)?,
-                phase: ctx.finite("phase", u.phase.unwrap_or(0.0))?,
-            })
-        }
+fn spin(ctx: &Ctx, sp: &FileSpin) -> Result<SpinDynamics, RotorFileError> {
+    let drive = match sp.drive.as_deref() {
+        None | Some("hold_while_powered") => SpinDrive::HoldWhilePowered,
+        Some("free") => SpinDrive::Free,
+        Some(other) => return Err(ctx.bad("drive", format!("'{other}'"))),
     };
-
-    let spin = match raw.spin {
-        None => None,
-        Some(sp) => {
-            let ctx = Ctx::new(source, "spin", None);
-            let drive = match sp.drive.as_deref() {
-                None | Some("hold_while_powered") => SpinDrive::HoldWhilePowered,
-                Some("free") => SpinDrive::Free,
-                Some(other) => return Err(ctx.bad("drive", format!("'{other}'"))),
-            };
-            let drive_torque = ctx.finite("drive_torque", sp.drive_torque.unwrap_or(0.0))?;
-            ctx.bounded("drive_torque", drive_torque.abs())?;
-            Some(SpinDynamics {
-                drive,
-                drive_torque,
-                windage_coefficient: ctx.non_negative("windage_coefficient", sp.windage_coefficient.unwrap_or(0.0))?,
-                polar_inertia: sp.polar_inertia.map(|v| ctx.positive("polar_inertia", v)).transpose()?,
-            })
-        }
-    };
-
-    Ok(Rotor { name, elements, discs, supports, damping, ambs, tdbs, unbalance, spin })
+    Ok(SpinDynamics {
+        drive,
+        drive_torque: ctx.or("drive_torque", sp.drive_torque, 0.0)?,
+        windage_coefficient: ctx.or("windage_coefficient", sp.windage_coefficient, 0.0)?,
+        polar_inertia: ctx.optional("polar_inertia", sp.polar_inertia)?,
+    })
 }
 
 #[cfg(test)]
@@ -817,6 +918,148 @@ mod tests {
             let text = format!("name = \"t\"\n[[{table}]]\nnode = 0\n[[shaft]]\nlength = 0.1\nouter_diameter = 0.05\n");
             let e = parse(&text, "test.toml").unwrap_err().to_string();
             assert!(e.contains(&format!("[{table}]")) && e.contains(&format!("a single [{table}] table")), "{e}");
+        }
+    }
+
+    /// Every table with every key (a rolling TDB, a bias-flux AMB with a PI current loop, [spin]).
+    const EVERY_KEY: &str = r#"name = "base"
+
+[material]
+youngs_modulus = 211000000000.0
+shear_modulus = 81200000000.0
+density = 7810.0
+
+[[shaft]]
+length = 0.1
+outer_diameter = 0.05
+inner_diameter = 0.01
+count = 3
+added_mass_per_length = 1.0
+youngs_modulus = 200000000000.0
+shear_modulus = 79000000000.0
+density = 7800.0
+
+[[shaft]]
+length = 0.1
+outer_diameter = 0.06
+count = 7
+
+[[disc]]
+node = 5
+mass = 10.0
+polar_inertia = 0.1
+diametral_inertia = 0.06
+
+[[disc]]
+node = 10
+mass = 1.0
+polar_inertia = 0.0
+diametral_inertia = 0.0
+
+[damping]
+rayleigh_alpha = 1.0
+rayleigh_beta = 1e-05
+
+[[support]]
+node = 0
+kxx = 10000000.0
+kyy = 10000000.0
+cxx = 10.0
+cyy = 10.0
+
+[[support]]
+node = 10
+kxx = 1000000.0
+kyy = 2000000.0
+
+[[amb]]
+name = "A1"
+node = 1
+sensor_node = 2
+displacement_stiffness = 1000000.0
+current_stiffness = 200.0
+max_current = 10.0
+air_gap = 0.0005
+bias_current = 2.5
+inductance = 0.01
+resistance = 0.5
+bus_voltage = 200.0
+current_loop = "pi"
+current_loop_bandwidth = 1500.0
+
+[[amb]]
+name = "A2"
+node = 8
+sensor_node = 7
+max_current = 8.0
+
+[[tdb]]
+name = "T1"
+node = 0
+clearance = 0.0002
+radius = 0.05
+support_stiffness = 100000000.0
+support_damping = 1000.0
+contact_stiffness = 10000000000.0
+contact_exponent = 1.5
+damping_exponent = 1.0
+contact_parameter = 0.5
+switch_sharpness = 1000000.0
+friction_dynamic = 0.1
+friction_static = 0.2
+friction_velocity = 0.01
+kind = "rolling"
+race_inertia = 0.01
+bearing_friction = 0.002
+race_drag_torque = 0.1
+race_viscous_drag = 0.001
+
+[[tdb]]
+name = "T2"
+node = 9
+radius = 0.04
+
+[unbalance]
+node = 5
+magnitude = 0.0001
+phase = 0.5
+
+[spin]
+drive = "free"
+drive_torque = -5.0
+windage_coefficient = 0.001
+polar_inertia = 2.5
+
+"#;
+
+    #[test]
+    fn every_key_of_every_table_is_accepted() {
+        let r = parse(EVERY_KEY, "t").unwrap();
+        assert_eq!((r.n_elements(), r.discs.len(), r.supports.len(), r.ambs.len(), r.tdbs.len()), (10, 2, 2, 2, 2));
+        assert!(r.ambs[0].amplifier.is_some() && r.unbalance.is_some() && r.spin.is_some());
+        assert!(matches!(r.tdbs[0].kind, TdbKind::Rolling(_)));
+    }
+
+    #[test]
+    fn every_row_is_a_key_of_its_table_and_names_what_it_expects() {
+        for (table, keys) in TABLE_KEYS {
+            let array = ARRAY_TABLES.contains(&table);
+            let (open, close) = if array { ("[[", "]]") } else { ("[", "]") };
+            let header = if table.is_empty() { 0 } else { EVERY_KEY.find(&format!("{open}{table}{close}\n")).unwrap() };
+            let place = if table.is_empty() { "t: top level: key".to_string() } else { format!("{open}{table}{close}{}: key", if array { " entry 0" } else { "" }) };
+            let mut names = HashSet::new();
+            for k in keys {
+                assert!(names.insert(k.name), "[{table}] {} twice", k.name);
+                // the first line of the key in the table's (first) entry, given a value of the wrong type
+                let at = header + EVERY_KEY[header..].starts_with(&format!("{} = ", k.name)).then_some(0)
+                    .or_else(|| EVERY_KEY[header..].find(&format!("\n{} = ", k.name)).map(|i| i + 1))
+                    .unwrap_or_else(|| panic!("[{table}] {} is not in EVERY_KEY", k.name));
+                let end = at + EVERY_KEY[at..].find('\n').unwrap();
+                let wrong = if k.accepts == Text { "1" } else { "\"x\"" };
+                let text = format!("{}{} = {wrong}{}", &EVERY_KEY[..at], k.name, &EVERY_KEY[end..]);
+                let e = parse(&text, "t").unwrap_err().to_string();
+                assert!(e.contains(&format!("{place} '{}': expected {}", k.name, k.expected)), "[{table}] {}: {e}", k.name);
+            }
         }
     }
 }
