@@ -22,7 +22,7 @@ CASE_KEYS = [f"{s:g}Hz_{u:g}gmm" for s, u in CASES]
 FIGURES = ["full_tolerance.png", "reduced_modes.png", "reduced_substeps.png", "growth_150Hz_500gmm.png",
            "phases_150Hz_500gmm.png", "phases_50Hz_500gmm.png"] + [
            f"{kind}_{ck}.png" for kind in ("orbits", "force", "window") for ck in CASE_KEYS]
-#: The issue's acceptance (docs/convergence.md): every TDB peak within 2 % of the full reference.
+#: The acceptance test of docs/convergence.md: every TDB peak within 2 % of the full reference.
 ACCEPTANCE_PCT = 2.0
 #: docs/convergence.md: with 32 modes the three deterministic cases agree within 0.05 % on every
 #: peak (against 1e-11); --quick's reference is 1e-10, whose own peaks differ by up to 0.01 %.

@@ -1,6 +1,6 @@
 """Strict rotor-file parsing: every malformed-file class raises RotorFileError (a ValueError)
 whose message names the file (source), the table, the entry index (0-based, array tables) and
-the key, and says what was expected (DESIGN.md §7, issue 2).
+the key, and says what was expected (docs/rotor-file.md).
 
 Message shape (not asserted in full): "<source>: [[shaft]] entry 2: key 'outer_diameter':
 expected a positive length in m, got -0.1".

@@ -68,7 +68,7 @@ def stats3(values):
 
 
 def passes(a, ref, tol_pct=2.0):
-    """Acceptance of issue 3: every TDB peak within tol_pct % and equal impact counts."""
+    """The acceptance test of docs/convergence.md: every TDB peak within tol_pct % and equal impact counts."""
     return all(abs(e) <= tol_pct for e in rel_err(a, ref)) and impacts(a) == impacts(ref)
 
 

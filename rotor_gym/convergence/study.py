@@ -114,7 +114,7 @@ def reduced(cfg: Config, runs: Runs, R: dict) -> None:
     for case in [(50.0, 0.0), (150.0, 500.0)]:
         ck = case_key(case)
         R["modes"][ck] = [reduced_row(case, m, 10) for m in cfg.modes]
-    # modes: the smallest count passing the acceptance on the 50 Hz drop (every TDB peak
+    # modes: the smallest count passing the acceptance test on the 50 Hz drop (every TDB peak
     # within 2 % of the full reference, equal impact counts) at 10 substeps. The 150 Hz/500 g mm
     # case is chaotic after ~30-50 ms, so it is judged statistically (section 4), not here.
     m_ok = [row["modes"] for row in R["modes"]["50Hz_0gmm"] if row["passes_2pct_equal_impacts"]]
