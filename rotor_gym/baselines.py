@@ -17,12 +17,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from rotor_gym import observation
 from rotor_gym.lqr import LqrDesign, LqrPolicy, design_lqr
+from rotor_gym.observation import SPIN_REFERENCE_HZ
 
 #: Grid speeds of the scheduled LQR (Hz).
 DEFAULT_GRID_HZ = (50.0, 75.0, 100.0, 120.0, 130.0, 140.0, 150.0)
-#: Ω_ref of the observation's speed entry (Hz): rust/rotor-core/src/env/observation.rs.
-SPEED_REFERENCE_HZ = 150.0
 
 
 class ScheduledLqrPolicy:
@@ -52,7 +52,7 @@ class ScheduledLqrPolicy:
 
     def select(self, obs: np.ndarray) -> np.ndarray:
         """Index of the grid design nearest to each env's speed."""
-        speed_hz = np.atleast_2d(obs)[:, 3 * self.p] * SPEED_REFERENCE_HZ
+        speed_hz = np.atleast_2d(obs)[:, observation.index(self.p, "spin")] * SPIN_REFERENCE_HZ
         return np.abs(speed_hz[:, None] - self.grid_hz[None, :]).argmin(axis=1)
 
     def predict(self, obs: Any, state: np.ndarray | None = None, episode_start: Any = None,
@@ -125,10 +125,10 @@ class UnbalanceRejectionLqrPolicy:
         if episode_start is not None:
             s[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
         x, ab, k = s[:, :n_x], s[:, n_x:n_x + 2 * p], s[:, -1]
-        off = o[:, 3 * p + 1] < 0.5
+        off = o[:, observation.index(p, "power_on")] < 0.5
         ab[off] = 0.0
         k[off] = 0.0
-        omega = o[:, 3 * p] * SPEED_REFERENCE_HZ * 2.0 * np.pi
+        omega = o[:, observation.index(p, "spin")] * SPIN_REFERENCE_HZ * 2.0 * np.pi
         theta = omega * k * self.sample_time
         c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
         y = o[:, :p] * self.sensor_scale

@@ -3,7 +3,7 @@ r"""Independent NumPy/SciPy re-implementation of the reduced-model rotor drop (i
 A cross-check of the Rust core and the baseline of ``rotor-gym bench``. It integrates the same
 equations with the same integrator and contact law as the core, written for reading, not speed.
 The *linear* model (Craig–Bampton matrices in generalised coordinates q) and the initial state
-come from the core through ``Simulation._sim.model_data()``. Everything that happens after t = 0
+come from the core through ``Simulation.model_data()``. Everything that happens after t = 0
 is re-implemented here: time stepping, Newton iteration, contact law, unbalance, statistics.
 
 Sources (the Rust code this mirrors):
@@ -238,7 +238,7 @@ class ReducedModel:
 def from_simulation(sim: Any) -> ReducedModel:
     """The model and current state of a :class:`rotor_gym.Simulation` (reduced model, linear
     AMBs), typically after ``levitate_static()`` and ``fault = 'power_loss'``."""
-    d = sim._sim.model_data()
+    d = sim.model_data()
     tdb = TdbParams.from_dicts(sim.rotor.tdbs)
     rows = np.asarray(d["nonlinear_rows"], dtype=int)
     expected = d["tdb"] + np.arange(2 * len(tdb))

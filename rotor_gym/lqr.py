@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from rotor_gym import observation
 from rotor_gym.rotor import Rotor
 from rotor_gym.simulation import Simulation
 
@@ -84,7 +85,7 @@ class LqrDesign:
     def install(self, sim: Simulation) -> None:
         """Runs this controller inside ``sim`` from its next step on."""
         m = self.controller_matrices()
-        sim._sim.set_controller(m["a"], m["b_y"], m["b_u"], m["c"], m["d"], m["u0"])
+        sim.set_controller(m["a"], m["b_y"], m["b_u"], m["c"], m["d"], m["u0"])
 
     def closed_loop_poles(self, plant: dict[str, np.ndarray]) -> np.ndarray:
         """Discrete closed-loop poles of this controller on a linear plant (``linear_model()``
@@ -146,7 +147,7 @@ def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float = 1e-4
         raise ValueError(f"cutoff_hz: expected a positive frequency in Hz, got {cutoff_hz}")
     sim = Simulation(rotor, speed_hz=speed_hz, unbalance_gmm=0.0, control_period=sample_time)
     static = sim.levitate_static()
-    plant = plant if plant is not None else sim._sim.linear_model()
+    plant = plant if plant is not None else sim.linear_model()
     a, b, c = discretise(*modal_design_model(plant, cutoff_hz), sample_time)
     n, m_in, p = a.shape[0], b.shape[1], c.shape[0]
 
@@ -260,14 +261,15 @@ class LqrPolicy:
         single = o.ndim == 1
         o = np.atleast_2d(o)
         p = self._m["b_y"].shape[1]
-        need = p if self.sensor_scale is None else 3 * p + 2
+        power = observation.index(p, "power_on")
+        need = p if self.sensor_scale is None else power + 1
         if o.ndim != 2 or o.shape[1] < need or (self.sensor_scale is None and o.shape[1] != p) or not np.isfinite(o).all():
             raise ValueError(f"obs: expected finite observations with {need} entries, shape ({need},) or (n_envs, {need}), got {np.shape(obs)}")
         y = o[:, :p] if self.sensor_scale is None else o[:, :p] * self.sensor_scale
         x = self.initial_state(y.shape[0]) if state is None else np.array(state, dtype=float, copy=True).reshape(y.shape[0], -1)
         if episode_start is not None:
             x[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
-        off = np.zeros(y.shape[0], bool) if self.sensor_scale is None else o[:, 3 * p + 1] < 0.5
+        off = np.zeros(y.shape[0], bool) if self.sensor_scale is None else o[:, power] < 0.5
         x[off] = 0.0
         m = self._m
         u = x @ m["c"].T + y @ m["d"].T + m["u0"]

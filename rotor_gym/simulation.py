@@ -188,6 +188,30 @@ class Simulation:
         """Physical displacements and velocities of every DoF ([x, y, theta_x, theta_y] per node)."""
         return self._sim.state()
 
+    def linear_model(self) -> dict[str, np.ndarray]:
+        """The linearised plant about the centred rotor with the AMBs on, in the simulation's
+        generalised coordinates: M, K (with the AMB negative stiffness), D (C + Omega G), B
+        (currents -> forces, n x 2 n_amb), C (coordinates -> sensors); for controller design."""
+        return self._sim.linear_model()
+
+    def model_data(self) -> dict[str, Any]:
+        """The model the simulation integrates, for independent re-implementations
+        (``rotor_gym.crosscheck``): M, K, D, gravity load, P (local DoFs from generalised), the
+        local-DoF layout (tdb, amb, sensor, unbalance offsets), unbalance, state q and v,
+        nonlinear_rows, spin, time, hht_alpha, control_period, substeps."""
+        return self._sim.model_data()
+
+    def set_controller(self, a: np.ndarray, b_y: np.ndarray, b_u: np.ndarray, c: np.ndarray, d: np.ndarray,
+                       u0: np.ndarray, x0: np.ndarray | None = None) -> None:
+        """Installs a discrete controller, run by :meth:`step` every control period (y sensors,
+        u currents): u = C x + D y + u0, x+ = A x + B_y y + B_u (sat(u) - u0)."""
+        f = lambda m: np.ascontiguousarray(m, dtype=float)  # noqa: E731
+        self._sim.set_controller(f(a), f(b_y), f(b_u), f(c), f(d), f(u0), None if x0 is None else f(x0))
+
+    def clear_controller(self) -> None:
+        """Removes the controller (the currents stay as last commanded)."""
+        self._sim.clear_controller()
+
     def tdb_forces(self) -> list[dict[str, Any]]:
         """Force of each TDB on the rotor now (N), penetration (m), sliding velocity (m/s)."""
         return self._sim.tdb_forces()

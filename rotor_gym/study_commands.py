@@ -148,7 +148,7 @@ def lqr_report(rotor: Any, speed_hz: float) -> dict[str, Any]:
     from rotor_gym.lqr import design_lqr, pole_table, sensitivity_peaks
 
     design = design_lqr(rotor, speed_hz=speed_hz)
-    plant = Simulation(rotor, speed_hz=speed_hz)._sim.linear_model()
+    plant = Simulation(rotor, speed_hz=speed_hz).linear_model()
     poles = design.closed_loop_poles(plant)
     peaks = sensitivity_peaks(design, plant)
     loops = []

@@ -25,7 +25,7 @@ def test_every_grid_design_is_stable_on_the_simulation_model_at_its_speed(venv, 
     rotor = venv.rotor
     for policy in scheduled.policies:
         design = policy.design
-        plant = rg.Simulation(rotor, speed_hz=design.speed_hz, control_period=design.sample_time)._sim.linear_model()
+        plant = rg.Simulation(rotor, speed_hz=design.speed_hz, control_period=design.sample_time).linear_model()
         largest = np.abs(design.closed_loop_poles(plant)).max()
         assert largest < 1.0, (design.speed_hz, largest)
 

@@ -66,7 +66,7 @@ def test_tdb_force_law_matches_rust_at_drop_states(paper):
         sim = cc._drop_simulation(paper, speed, unbalance, 30.0, None, None)
         for _ in range(250):
             sim.step(1)
-            d = sim._sim.model_data()
+            d = sim.model_data()
             pn = np.asarray(d["P"])[d["nonlinear_rows"]]
             u, w = pn @ d["q"], pn @ d["v"]
             mine = cc.tdb_force(params, u[0::2], u[1::2], w[0::2], w[1::2], d["spin"])

@@ -57,7 +57,7 @@ def test_gains_equal_an_independent_riccati_solution(design):
 @pytest.mark.parametrize("speed_hz", [0.0, 50.0, 100.0, 150.0])
 def test_closed_loop_stable_on_the_simulation_model(paper, speed_hz):
     design = design_lqr(paper, speed_hz=speed_hz)
-    plant = rg.Simulation(paper, speed_hz=speed_hz)._sim.linear_model()   # default reduced model (32 modes)
+    plant = rg.Simulation(paper, speed_hz=speed_hz).linear_model()   # default reduced model (32 modes)
     poles = design.closed_loop_poles(plant)
     assert np.abs(poles).max() < 1.0, f"max |z| = {np.abs(poles).max()}"
     # The open loop is unstable (AMB negative stiffness): the check is not vacuous.

@@ -51,7 +51,7 @@ def env_model_dims(env_id: str) -> ModelDims:
     substeps = env._batch.substeps
     sim = Simulation(env.rotor, 0.0, "reduced", modes=env.args.modes, substeps=substeps,
                      control_period=env.args.control_period_s)
-    d = sim._sim.model_data()
+    d = sim.model_data()
     ctrl = env.baseline_design.controller_matrices()
     return ModelDims(n=len(d["M"]), n_local=len(d["P"]), n_nl=len(d["nonlinear_rows"]), n_tdb_dofs=2 * len(env.rotor.tdbs),
                      n_currents=len(sim.currents), n_sensors=len(sim.sensors()), n_controller=len(ctrl["a"]),

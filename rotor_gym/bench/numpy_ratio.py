@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
 from typing import Any
 
 from rotor_gym.bench.settings import DROP_ROTOR, DROP_SPEED_HZ, NUMPY_SPEEDUP_TARGET, Settings
@@ -20,9 +19,9 @@ print(json.dumps([compare_timing(rotor, spec["speed_hz"], 0.0, 0.0, spec["window
 
 def _simulation_default(name: str) -> Any:
     """A default argument of :class:`rotor_gym.Simulation` (the crosscheck's Rust side uses them)."""
-    from rotor_gym.simulation import Simulation
+    from rotor_gym import _core
 
-    return inspect.signature(Simulation).parameters[name].default
+    return _core.simulation_defaults()[name]
 
 
 def numpy_section(s: Settings) -> dict[str, Any]:

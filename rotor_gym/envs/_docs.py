@@ -3,21 +3,26 @@ tables are generated from the core's schema of the arguments."""
 
 import re
 
+def _observation_rows() -> str:
+    """The observation table of the paper rotor (p = 6), generated from the core's layout."""
+    from rotor_gym.observation import layout
+
+    rows = [("Index", "Observation", "Unit", "Normalised by"), ("-" * 7, "-" * 11, "-" * 4, "-" * 13)]
+    for b in layout(6, 1, True):
+        last = b["start"] + b["len"] - 1
+        index = (f"{b['start']}-{last}" if b["len"] > 1 else str(b["start"])) if not b["name"].startswith("state") else (
+            "21-..." if b["name"] == "state_q" else "...")
+        rows.append((index, b["description"], b["unit"], b["normalised_by"]))
+    return "\n".join(f"    | {a} | {o} | {u} | {n} |" for a, o, u, n in rows)
+
+
 OBSERVATION = """
     ## Observation Space
 
     ``Box(-10, 10, (21,), float32)`` for the paper rotor (3 AMBs, p = 6 axes); every entry is
     normalised and clipped to +-10. c = smallest TDB clearance (0.2 mm for ``paper``).
 
-    | Index   | Observation                                        | Unit  | Normalised by            |
-    |---------|----------------------------------------------------|-------|--------------------------|
-    | 0-5     | sensor signals S0x, S0y, S1x, S1y, S2x, S2y        | m     | c                        |
-    | 6-11    | sensor rates (y_k - y_k-1) / T                     | m/s   | c * 2 pi * 100 rad/s     |
-    | 12-17   | applied AMB currents in the last step (x, y per AMB) | A   | i_max (10 A)             |
-    | 18      | spin speed                                         | rad/s | 2 pi * 150 rad/s         |
-    | 19      | AMB power on                                       | -     | 0 or 1                   |
-    | 20      | time since power returned                          | s     | 0.5 s, capped at 1; 0 while off |
-    | 21-...  | (``privileged_obs=True``) reduced-model state q, then q' | m, m/s | c, c * 2 pi * 100 rad/s |
+""" + _observation_rows() + """
 
     Sensor signals include Gaussian noise (``sensor_noise_m``, default 0.1 um). Observations are
     never non-finite: a diverging integration ends the episode and repeats the last finite one.

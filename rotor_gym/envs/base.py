@@ -13,10 +13,10 @@ import numpy as np
 from gymnasium import logger, spaces
 from gymnasium.error import ResetNeeded
 
+from rotor_gym.observation import OBS_LIMIT
 from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_seeds, reset_options
 from rotor_gym.envs.render import HumanWindow, OrbitRenderer, render_fps, render_modes_here
 
-OBS_LIMIT = 10.0
 
 
 def observation_space(dim: int) -> spaces.Box:

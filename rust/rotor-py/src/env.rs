@@ -68,6 +68,15 @@ pub fn env_config_schema() -> String {
     EnvConfig::schema().to_string()
 }
 
+/// `observation_layout(p, n_generalised=0, privileged=False)`: the observation's blocks (list
+/// of dicts name, start, len, unit, normalised_by, description) for p AMB axes.
+#[pyfunction]
+#[pyo3(signature = (p, n_generalised = 0, privileged = false))]
+pub fn observation_layout(py: Python<'_>, p: usize, n_generalised: usize, privileged: bool) -> PyResult<Bound<'_, PyAny>> {
+    let text = serde_json::to_string(&rotor_core::env::observation::layout(p, n_generalised, privileged)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
 /// `reset_options_schema()`: JSON schema (text) of `reset(options=...)`, with each range's
 /// `aliases`.
 #[pyfunction]
@@ -89,6 +98,7 @@ pub struct PyEnvBatch {
     n_actions: usize,
     clearance: f64,
     max_current: Vec<f64>,
+    n_generalised: usize,
     config: EnvConfig,
 }
 
@@ -235,7 +245,15 @@ impl PyEnvBatch {
         })?.map_err(to_py)?;
         let (num_envs, obs_dim, n_actions) = (batch.len(), batch.obs_dim(), batch.n_actions());
         let (clearance, max_current) = (batch.env(0).clearance(), batch.env(0).max_current().to_vec());
-        Ok(Self { batch: Mutex::new(batch), broken: Broken::default(), num_envs, obs_dim, n_actions, clearance, max_current, config })
+        let n_generalised = batch.env(0).simulation().structure().n();
+        Ok(Self { batch: Mutex::new(batch), broken: Broken::default(), num_envs, obs_dim, n_actions, clearance, max_current, n_generalised, config })
+    }
+
+    /// The observation's blocks for this batch (see `observation_layout`).
+    #[getter]
+    fn obs_layout<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (p, n) = (self.n_actions, self.n_generalised);
+        observation_layout(py, p, n, self.config.privileged_obs)
     }
 
     /// Integration substeps per control period (round(T / 10 µs)).

@@ -20,6 +20,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnvBatch>()?;
     m.add_function(wrap_pyfunction!(simulation::drop, m)?)?;
     m.add_function(wrap_pyfunction!(env::env_config, m)?)?;
+    m.add_function(wrap_pyfunction!(env::observation_layout, m)?)?;
+    m.add("OBS_LIMIT", rotor_core::env::observation::OBS_LIMIT as f64)?;
+    m.add("SPIN_REFERENCE_HZ", rotor_core::env::observation::SPIN_REFERENCE_HZ)?;
     m.add_function(wrap_pyfunction!(simulation::simulation_schema, m)?)?;
     m.add_function(wrap_pyfunction!(simulation::simulation_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(env::env_config_schema, m)?)?;
