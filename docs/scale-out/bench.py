@@ -71,6 +71,31 @@ def child_sweep(mode: str, n: int, speeds: int, phases: int) -> dict[str, float]
         cluster.shutdown()
 
 
+def _spin(n: int) -> None:
+    x = 0
+    for i in range(n):
+        x += i * i
+
+
+def calibrate(n: int = 6_000_000) -> float:
+    """What this machine gives from 1 to 2 busy processes right now (its other load included):
+    the same pure-Python loop in 1 process, then in 2 at once; throughput ratio (2.0 = two idle
+    cores). The ceiling of any 1 -> 2 worker speed-up measured in the same repeat."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    times = {}
+    for k in (1, 2):
+        procs = [ctx.Process(target=_spin, args=(n,)) for _ in range(k)]
+        t = time.perf_counter()
+        for pr in procs:
+            pr.start()
+        for pr in procs:
+            pr.join()
+        times[k] = time.perf_counter() - t
+    return 2 * times[1] / times[2]
+
+
 def run_child(args: list[str], env: dict[str, str]) -> dict[str, float]:
     out = subprocess.run([sys.executable, __file__, "--child", *args], check=True, capture_output=True, text=True,
                          env={**os.environ, **THREADS, **env}, cwd=ROOT)
@@ -109,9 +134,13 @@ def main() -> int:
     configs = {"local 1 thread": (["local", "1"], {"RAYON_NUM_THREADS": "1"}),
                "local 2 threads": (["local", "2"], {"RAYON_NUM_THREADS": "2"}),
                "ray 1 worker": (["ray", "1"], {}), "ray 2 workers": (["ray", "2"], {})}
+    load_before = os.getloadavg()
     runs: dict[str, list[dict[str, float]]] = {k: [] for k in configs}
     tune: dict[str, list[dict[str, float]]] = {"tune 1 worker": [], "tune 2 workers": []}
+    machine: list[float] = []
     for rep in range(a.repeats):
+        machine.append(calibrate())
+        print(f"[{rep}] machine 1 -> 2 processes: {machine[-1]:.2f}x", file=sys.stderr)
         for name, (cargs, env) in configs.items():
             runs[name].append(run_child(cargs + sweep_args, env))
             print(f"[{rep}] {name}: {runs[name][-1]}", file=sys.stderr)
@@ -124,7 +153,10 @@ def main() -> int:
         return statistics.median(r[key] for r in rs)
 
     n_cases = a.speeds * a.phases
-    report: dict = {"cases": n_cases, "repeats": a.repeats, "cpu_count": os.cpu_count(), "sweep": {}, "tune": {}}
+    report: dict = {"cases": n_cases, "repeats": a.repeats, "cpu_count": os.cpu_count(),
+                    "load_average_before_after": [load_before[0], os.getloadavg()[0]],
+                    "machine_1_to_2_processes": {"median": statistics.median(machine), "all": machine},
+                    "tune_trials": a.tune_trials, "tune_timesteps": a.tune_timesteps, "sweep": {}, "tune": {}}
     for name, rs in runs.items():
         report["sweep"][name] = {"median_s": med(rs, "sweep_s"), "all_s": [r["sweep_s"] for r in rs]}
         if "ray_startup_s" in rs[0]:
