@@ -128,3 +128,14 @@ def test_ray_flag_rejects_what_is_not_an_address():
     code, out, err = run_cli(["sweep", "--ray", "paper"])
     assert code == 2 and out == ""
     assert "--ray" in err and "'paper'" in err and "ROTOR_OR_PRESET before --ray" in err
+
+
+def test_base_install_does_not_import_ray():
+    """Ray stays optional: importing the package and building the CLI (with its --ray flags)
+    does not import it."""
+    import subprocess
+
+    code = ("import sys, rotor_gym, rotor_gym.cli, rotor_gym.study_commands; rotor_gym.cli.build_parser(); "
+            "print(sorted(m for m in sys.modules if m == 'ray' or m.startswith('ray.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]"
