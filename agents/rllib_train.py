@@ -104,6 +104,9 @@ def main(argv: list[str] | None = None) -> int:
         import gymnasium
     except ImportError as e:
         raise SystemExit(f"agents/rllib_train.py: {e}; {rllib.RLLIB_HINT}") from None
+    if gymnasium.__version__ != "1.2.2":
+        print(f"agents/rllib_train.py: warning: gymnasium {gymnasium.__version__} here; RLlib "
+              f"{ray.__version__} supports 1.2.2 only. {rllib.RLLIB_HINT}", file=sys.stderr)
     threads = rllib.pin_threads(rayon_threads=args.cpus_per_runner)
     out = args.out or ROOT / "agents" / "runs" / f"{args.env}-rllib-ppo-s{args.seed}"
     out.mkdir(parents=True, exist_ok=True)
