@@ -156,7 +156,7 @@ def base_record(args: argparse.Namespace, argv: list[str] | None, hp: dict[str, 
         "timesteps": args.timesteps, "seed": args.seed, "train_env_seeds": [train_seeds.start, train_seeds.stop - 1],
         "eval_callback_seeds": [eval_seeds.start, eval_seeds.stop - 1], "n_envs": n_envs,
         "hyperparameters": hp, "command": " ".join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:])),
-        "env_config": {k: (v if isinstance(v, (int, float, str, bool, type(None), list, tuple)) else repr(v))
+        "env_config": {k: (v if isinstance(v, (int, float, str, bool, type(None), list, tuple, dict)) else repr(v))
                        for k, v in dict(env_args).items()},
         "versions": {"rotor_gym": rotor_gym.__version__, "stable_baselines3": stable_baselines3.__version__,
                      "torch": torch.__version__, "python": platform.python_version()},

@@ -10,7 +10,7 @@ Sources (the Rust code this mirrors):
 
 * ``rust/rotor-core/src/sim/hht.rs``: HHT-α step with the contact Newton on the local DoFs;
 * ``rust/rotor-core/src/forces/tdb.rs``: the TDB force law;
-* ``rust/rotor-core/src/sim/simulation.rs``: external forces, fixed substeps, TDB statistics;
+* ``rust/rotor-core/src/sim/simulation/stepping.rs``: external forces, fixed substeps, TDB statistics;
 * ``rust/rotor-core/src/scenario/drop.rs``: the drop scenario;
 * ``rust/rotor-core/src/sim/recording.rs``: one sample per control period.
 
@@ -205,9 +205,9 @@ class ReducedModel:
     q0: np.ndarray
     v0: np.ndarray
     t0: float
+    control_period: float  # s (model_data)
+    substeps: int
     alpha: float = -0.05
-    control_period: float = 1e-4
-    substeps: int = 10
     newton_tolerance: float = 1e-13  # m
     max_newton_iterations: int = 40
     impact_threshold: float = 10e3  # N

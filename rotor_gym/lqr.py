@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from rotor_gym import observation
+from rotor_gym import _core, observation
 from rotor_gym.rotor import Rotor
 from rotor_gym.simulation import Simulation
 
@@ -135,12 +135,14 @@ def discretise(a: np.ndarray, b: np.ndarray, c: np.ndarray, t: float) -> tuple[n
     return e[:n, :n], e[:n, n:], c
 
 
-def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float = 1e-4, cutoff_hz: float = 1500.0,
+def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float | None = None, cutoff_hz: float = 1500.0,
                weights: LqrWeights | None = None, plant: dict[str, np.ndarray] | None = None) -> LqrDesign:
     """Designs the controller for ``rotor`` at ``speed_hz`` (gyroscopic terms at that speed)."""
     weights = weights or LqrWeights()
     if not rotor.ambs:
         raise ValueError(f"rotor: expected at least one [[amb]] entry for an AMB controller on '{rotor.name}', got none")
+    if sample_time is None:
+        sample_time = float(_core.simulation_defaults()["control_period"])
     if not (np.isfinite(sample_time) and sample_time > 0):
         raise ValueError(f"sample_time: expected a positive control period in s, got {sample_time}")
     if not (np.isfinite(cutoff_hz) and cutoff_hz > 0):

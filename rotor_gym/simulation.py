@@ -31,6 +31,11 @@ def simulation_schema() -> dict[str, Any]:
     return json.loads(_core.simulation_schema())
 
 
+def simulation_defaults(drop: bool = False) -> dict[str, Any]:
+    """Every simulation argument's default (of :func:`drop` and the dropdown with ``drop=True``)."""
+    return _core.simulation_defaults(drop)
+
+
 def _effect_keys() -> tuple[str, ...]:
     props = simulation_schema()["properties"]
     return tuple(k for k, p in props.items() if p.get("group") == "effect")

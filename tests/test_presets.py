@@ -1,5 +1,5 @@
 """Shipped rotor presets: they load, and the paper preset has the paper's node map
-(/work/shared/PAPER.md: 75 Timoshenko elements, AMBs 14/32/70, sensors 11/29/68, TDBs 7/38/73,
+(the paper's model, docs/paper-reproduction.md: 75 Timoshenko elements, AMBs 14/32/70, sensors 11/29/68, TDBs 7/38/73,
 impeller 10 kg, diameter 0.3 m, at node 75; Table 1 parameters)."""
 
 from __future__ import annotations

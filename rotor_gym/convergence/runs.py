@@ -9,6 +9,7 @@ from typing import Any, Optional
 import numpy as np
 
 import rotor_gym as rg
+from rotor_gym.simulation import simulation_defaults
 from rotor_gym.convergence.settings import TDBS
 
 
@@ -85,7 +86,7 @@ class Runs:
         sim.levitate_static()
         sim.fault = "power_loss"
         nodes = [t["node"] for t in self.rotor.tdbs]
-        n = int(round(duration / 1e-4))
+        n = int(round(duration / simulation_defaults()["control_period"]))  # samples, one per control period
         rec = {k: np.zeros((3, n + 1)) for k in ("x", "y", "f", "pen", "vr", "fric", "fcn")}
         t = np.zeros(n + 1)
 

@@ -54,25 +54,10 @@ impl EnvInfo {
     }
 }
 
+/// What a batch keeps per env besides the episode (serialised in snapshots).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-struct SlotSnapshot {
-    env: EpisodeSnapshot,
+struct SlotState {
     info: EnvInfo,
-    pending_reset: bool,
-    truncated: bool,
-    was_reset: bool,
-    has_final: bool,
-    final_obs: Vec<f32>,
-    #[serde(default)]
-    ended: bool,
-    #[serde(default)]
-    needs_reset: bool,
-}
-
-#[derive(Debug, Clone)]
-struct Slot {
-    info: EnvInfo,
-    env: Episode,
     pending_reset: bool,
     truncated: bool,
     /// This step was an autoreset (NEXT_STEP).
@@ -83,41 +68,57 @@ struct Slot {
     /// DISABLED autoreset: the episode terminated; further steps return its terminal state
     /// frozen (reward 0, terminated) until a reset — the simulation does not go on and the
     /// termination penalty is paid once.
+    #[serde(default)]
     ended: bool,
     /// Set until the env's first reset, and again after an interrupted step of the batch or
     /// an interrupted reset of this env (it may be half advanced): the batch refuses to step
     /// until every such env is reset.
+    #[serde(default)]
     needs_reset: bool,
+}
+
+/// One env's snapshot: the episode's and the slot's state.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+struct SlotSnapshot {
+    env: EpisodeSnapshot,
+    #[serde(flatten)]
+    state: SlotState,
+}
+
+#[derive(Debug, Clone)]
+struct Slot {
+    env: Episode,
+    state: SlotState,
 }
 
 impl Slot {
     fn step(&mut self, action: &[f64], mode: Autoreset, max_steps: Option<u64>) {
-        self.was_reset = false;
-        self.has_final = false;
-        self.truncated = false;
-        if self.ended {
-            self.info.record.reward = 0.0;
-            self.info.record.terms = Default::default();
+        self.state.was_reset = false;
+        self.state.has_final = false;
+        self.state.truncated = false;
+        if self.state.ended {
+            self.state.info.record.reward = 0.0;
+            self.state.info.record.terms = Default::default();
             return;
         }
-        if self.pending_reset {
-            self.pending_reset = false;
-            self.was_reset = true;
+        if self.state.pending_reset {
+            self.state.pending_reset = false;
+            self.state.was_reset = true;
             self.reset_quietly(None);
-            self.info.capture(&self.env);
+            self.state.info.capture(&self.env);
             return;
         }
         self.env.step(action);
-        self.info.capture(&self.env);
+        self.state.info.capture(&self.env);
         let terminated = self.env.record().terminated;
-        self.truncated = !terminated && max_steps.is_some_and(|m| self.env.elapsed() >= m);
-        if terminated || self.truncated {
+        self.state.truncated = !terminated && max_steps.is_some_and(|m| self.env.elapsed() >= m);
+        if terminated || self.state.truncated {
             match mode {
-                Autoreset::Disabled => self.ended = terminated,
-                Autoreset::NextStep => self.pending_reset = true,
+                Autoreset::Disabled => self.state.ended = terminated,
+                Autoreset::NextStep => self.state.pending_reset = true,
                 Autoreset::SameStep => {
-                    self.final_obs.copy_from_slice(self.env.obs());
-                    self.has_final = true;
+                    self.state.final_obs.copy_from_slice(self.env.obs());
+                    self.state.has_final = true;
                     self.reset_quietly(None);
                 }
             }
@@ -164,7 +165,8 @@ impl Batch {
         let n_actions = first.max_current().len();
         let mut info = EnvInfo::default();
         info.capture(&first);
-        let slot = Slot { info, env: first, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim], ended: false, needs_reset: true };
+        let state = SlotState { info, pending_reset: false, truncated: false, was_reset: false, has_final: false, final_obs: vec![0.0; dim], ended: false, needs_reset: true };
+        let slot = Slot { env: first, state };
         Ok(Self { slots: vec![slot; num_envs], autoreset, max_episode_steps, n_actions })
     }
 
@@ -206,16 +208,16 @@ impl Batch {
         let watch = Watch::current();
         let reset = |(i, slot): (usize, &mut Slot)| -> Result<(), RotorError> {
             if mask.is_none_or(|m| m[i]) {
-                slot.pending_reset = false;
-                slot.was_reset = false;
-                slot.has_final = false;
-                slot.truncated = false;
-                slot.ended = false;
+                slot.state.pending_reset = false;
+                slot.state.was_reset = false;
+                slot.state.has_final = false;
+                slot.state.truncated = false;
+                slot.state.ended = false;
                 // Until it succeeds the env may be half reset.
-                slot.needs_reset = true;
+                slot.state.needs_reset = true;
                 watch.armed(|| slot.env.reset(seeds.map(|s| s[i]), options))?;
-                slot.needs_reset = false;
-                slot.info.capture(&slot.env);
+                slot.state.needs_reset = false;
+                slot.state.info.capture(&slot.env);
             }
             Ok(())
         };
@@ -229,7 +231,7 @@ impl Batch {
     /// Whether `step` is refused until some envs are reset (before their first reset, after an
     /// interrupted step or an interrupted reset).
     pub fn needs_reset(&self) -> bool {
-        self.slots.iter().any(|s| s.needs_reset)
+        self.slots.iter().any(|s| s.state.needs_reset)
     }
 
     /// One step of every env; `actions` is row-major (num_envs × n_actions).
@@ -259,7 +261,7 @@ impl Batch {
         };
         // A request that arrived inside an env's step (e.g. in its autoreset) counts too.
         if result.is_err() || watch.fired() {
-            self.slots.iter_mut().for_each(|s| s.needs_reset = true);
+            self.slots.iter_mut().for_each(|s| s.state.needs_reset = true);
             return Err(RotorError::Interrupted { during: "step" });
         }
         Ok(())
@@ -267,17 +269,7 @@ impl Batch {
 
     /// The batch's running state as JSON (mid-episode pickling; floats round-trip exactly).
     pub fn snapshot_json(&self) -> String {
-        let slots: Vec<SlotSnapshot> = self.slots.iter().map(|s| SlotSnapshot {
-            env: s.env.snapshot(),
-            info: s.info.clone(),
-            pending_reset: s.pending_reset,
-            truncated: s.truncated,
-            was_reset: s.was_reset,
-            has_final: s.has_final,
-            final_obs: s.final_obs.clone(),
-            ended: s.ended,
-            needs_reset: s.needs_reset,
-        }).collect();
+        let slots: Vec<SlotSnapshot> = self.slots.iter().map(|s| SlotSnapshot { env: s.env.snapshot(), state: s.state.clone() }).collect();
         serde_json::to_string(&slots).expect("snapshots serialise")
     }
 
@@ -289,35 +281,28 @@ impl Batch {
         }
         for (slot, s) in self.slots.iter_mut().zip(slots) {
             slot.env.restore(s.env)?;
-            slot.info = s.info;
-            slot.pending_reset = s.pending_reset;
-            slot.truncated = s.truncated;
-            slot.was_reset = s.was_reset;
-            slot.has_final = s.has_final;
-            slot.final_obs = s.final_obs;
-            slot.ended = s.ended;
-            slot.needs_reset = s.needs_reset;
+            slot.state = s.state;
         }
         Ok(())
     }
 
     /// Env i's report of the last step or reset (see [`EnvInfo`]).
     pub fn info(&self, i: usize) -> &EnvInfo {
-        &self.slots[i].info
+        &self.slots[i].state.info
     }
 
     pub fn truncated(&self, i: usize) -> bool {
-        self.slots[i].truncated
+        self.slots[i].state.truncated
     }
 
     pub fn was_reset(&self, i: usize) -> bool {
-        self.slots[i].was_reset
+        self.slots[i].state.was_reset
     }
 
     /// SAME_STEP: the last observation of the episode that ended in this step, if one did.
     pub fn final_obs(&self, i: usize) -> Option<&[f32]> {
         let s = &self.slots[i];
-        s.has_final.then_some(s.final_obs.as_slice())
+        s.state.has_final.then_some(s.state.final_obs.as_slice())
     }
 
     /// Test hook of the bindings' internal-error path: panics in a worker of the batch's

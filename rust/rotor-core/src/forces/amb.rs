@@ -34,10 +34,13 @@ pub enum AmbForceModel {
 pub enum FaultMode {
     /// Amplifiers powered, controller running.
     #[default]
+    #[serde(alias = "None")]
     None,
     /// All AMB forces zero (loss of power: the rotor drops onto the TDBs).
+    #[serde(alias = "PowerLoss")]
     PowerLoss,
     /// Bias on, control currents zero: only the negative stiffness remains.
+    #[serde(alias = "ControllerTrip")]
     ControllerTrip,
 }
 

@@ -1,5 +1,5 @@
-//! Touchdown-bearing (TDB) contact force: paper §2.3, Eqs. 9–16 (numbering of
-//! `paper-text.md`), parameters paper Table 1, DESIGN.md §2 (TDB bullet, friction paragraph).
+//! Touchdown-bearing (TDB) contact force: paper §2.3, Eqs. 9–16, parameters paper Table 1
+//! (docs/dynamics.md, "Touchdown bearings").
 //! Pure functions, SI units, no allocation, no panics.
 //!
 //! Geometry (global x, y of [`crate::fe::dofs`], spin ω about +z):
@@ -96,7 +96,7 @@ pub fn switch(gamma_k: f64, r_e: f64) -> f64 {
 
 /// Regularised, bounded friction coefficient μ(v_r), odd in v_r (v_r in m/s).
 ///
-/// The printed Eq. 15 is not bounded by μ_s (peak ≈ 300 for v_g = 0.01 m/s, DESIGN.md §2), so we
+/// The printed Eq. 15 is not bounded by μ_s (peak ≈ 300 for v_g = 0.01 m/s), so we
 /// use the regularised Stribeck law of Andersson, Söderberg & Björklund (2007, "Friction models
 /// for sliding dry, boundary and mixed lubricated contacts", Tribology International 40):
 ///

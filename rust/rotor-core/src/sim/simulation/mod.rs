@@ -1,0 +1,455 @@
+//! Time-domain simulation of the rotor–AMB–TDB system: one object used by the CLI, the
+//! scenarios and the environments. It owns the model (full or reduced), the integrator state,
+//! the ZOH currents and fault mode, and per-TDB statistics. Split by concept:
+//!
+//! * `model`: the shared, immutable model (structure, stiffness per fault mode, damping per
+//!   speed, free-flight maps) and the local force laws handed to the integrator;
+//! * `state`: the time-varying state ([`SimState`], the snapshot) and restarts;
+//! * `stepping`: one control period — HHT substeps or the exact free-flight map, the
+//!   adaptive full model, amplifiers, spin dynamics, TDB statistics;
+//! * this file: construction and the public accessors.
+
+mod model;
+mod state;
+mod stepping;
+
+use crate::sim::free_flight::{FreeFlight, FreeFlightMaps, FreeFlightModel};
+use crate::sim::shared_cache::SharedCache;
+use crate::sim::hht::{Hht, HhtState, LocalForces};
+use crate::sim::options::{ModelKind, SimOptions};
+use crate::sim::reduction::craig_bampton;
+use crate::sim::structure::{LocalDofs, Structure};
+use crate::error::RotorError;
+use crate::fe::assemble;
+use crate::forces::amb::{amb_force, linear_negative_stiffness, saturate, AmbForceModel, FaultMode};
+use crate::forces::amplifier::{self, AmplifierState};
+use crate::forces::tdb::{normal_force, race_speed_after, rolling_tdb_force, tdb_force, TdbForce};
+use crate::model::{Amb, Amplifier, RollingElement, Rotor, SpinDrive, SpinDynamics, Tdb, TdbKind, Unbalance};
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::sync::Arc;
+use model::*;
+pub use state::{EnergyLog, SimSnapshot, SimState, SpinState, TdbStats};
+
+/// Why a simulation stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimError {
+    /// Non-finite state, runaway penetration, or a failed contact iteration.
+    Diverged(String),
+    /// A caller error detected while stepping (e.g. a controller of the wrong dimensions).
+    Invalid(String),
+    /// The host asked the run to stop ([`crate::interrupt`]); the state is that of the last
+    /// whole control period, so the simulation can go on.
+    Interrupted,
+}
+
+/// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
+/// Cloning shares the immutable model (structure, reduction, stiffness variants, HHT model);
+/// only the spin-dependent matrices, the state and the workspace are copied.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    shared: Arc<SharedModel>,
+    options: SimOptions,
+    /// Everything a step advances or a restart changes (what a snapshot holds).
+    run: SimState,
+    hht: Hht,
+    /// State-independent local forces of the current substep (preallocated).
+    f_local: DVector<f64>,
+    /// TDB displacements and velocities (preallocated, 2 per TDB).
+    tdb_u: DVector<f64>,
+    tdb_w: DVector<f64>,
+    /// Exact period map out of contact at the current spin (built on first use, shared).
+    free_flight: Option<Box<FreeFlight>>,
+    /// (Ω, period) bits for which the map could not be built (not retried).
+    free_flight_failed: Option<(u64, u64)>,
+    last_forces: Vec<TdbForce>,
+    noise: Option<Normal<f64>>,
+    /// Current spin speed Ω (rad/s): `options.spin` at constant speed, else `run.spin_state`'s.
+    spin: f64,
+    /// Saved amplifier states for rejected steps.
+    amp_saved: Vec<AmplifierState>,
+    /// (Ω, Ω of D) bits of the free-flight map in use.
+    free_flight_key: (u64, u64),
+}
+
+/// Deepest step level of the adaptive full model: T_c / 2^20 ≈ 0.1 ns at 10 kHz.
+pub(super) const MAX_LEVEL: u32 = 20;
+/// Deepest bisection of a fixed step whose contact iteration failed (h / 1024).
+pub(super) const MAX_BISECTIONS: u32 = 10;
+
+impl Simulation {
+    pub fn new(rotor: &Rotor, options: SimOptions) -> Result<Self, RotorError> {
+        let invalid = |name: &'static str, expected: &str, got: String| RotorError::InvalidArgument { name, expected: expected.into(), got };
+        if !(options.control_period.is_finite() && options.control_period > 0.0) {
+            return Err(invalid("control_period", "a positive period in s", options.control_period.to_string()));
+        }
+        if !options.spin.is_finite() {
+            return Err(invalid("spin", "a finite spin speed", options.spin.to_string()));
+        }
+        if !(options.sensor_noise >= 0.0 && options.sensor_noise.is_finite()) {
+            return Err(invalid("sensor_noise", "a standard deviation in m, >= 0", options.sensor_noise.to_string()));
+        }
+        match options.model {
+            ModelKind::Full { tolerance } if !(tolerance > 0.0) => {
+                return Err(invalid("tolerance", "a positive local error bound in m", tolerance.to_string()));
+            }
+            ModelKind::Reduced { substeps, .. } if substeps == 0 => {
+                return Err(invalid("substeps", "at least 1 substep per control period", "0".into()));
+            }
+            ModelKind::Reduced { substeps, .. } => {
+                // Fixed steps must sample each revolution at least twice (|Ω| h < π), else the
+                // unbalance force and gyroscopic coupling alias: the result would be meaningless.
+                let h = options.control_period / substeps as f64;
+                if options.spin.abs() * h >= std::f64::consts::PI {
+                    return Err(invalid("spin", &format!("|spin| x step < pi (below {:.0} Hz for the step of {h:e} s)", 0.5 / h), format!("{} Hz", options.spin / (2.0 * std::f64::consts::PI))));
+                }
+            }
+            _ => {}
+        }
+        if options.amb_model == AmbForceModel::BiasFlux {
+            if let Some(a) = rotor.ambs.iter().find(|a| a.air_gap.is_none()) {
+                return Err(invalid("amb_model", "'linear', or air_gap and bias_current for every [[amb]]", format!("'bias_flux' with AMB '{}' lacking them", a.name)));
+            }
+        }
+        let mut rotor = rotor.clone();
+        rotor.unbalance = options.unbalance;
+        if options.rolling_tdbs {
+            for t in &mut rotor.tdbs {
+                if t.kind == TdbKind::Sleeve {
+                    t.kind = TdbKind::Rolling(RollingElement::for_journal(t.radius));
+                }
+            }
+        }
+        if let Some(settings) = &options.amplifier {
+            for a in &mut rotor.ambs {
+                a.amplifier = Some(Amplifier::for_amb(a, settings));
+            }
+        }
+        let spin_model = match options.spin_dynamics {
+            None => None,
+            Some(params) => {
+                let inertia = params.polar_inertia.unwrap_or_else(|| rotor.polar_inertia());
+                if !(inertia.is_finite() && inertia > 0.0) {
+                    return Err(invalid("polar_inertia", "a positive polar inertia in kg m^2", inertia.to_string()));
+                }
+                if !(options.speed_quantum.is_finite() && options.speed_quantum > 0.0) {
+                    return Err(invalid("speed_quantum", "a positive speed quantum in rad/s", options.speed_quantum.to_string()));
+                }
+                if !(params.drive_torque.is_finite() && params.windage_coefficient.is_finite() && params.windage_coefficient >= 0.0) {
+                    return Err(invalid("spin_dynamics", "a finite drive torque and a windage coefficient >= 0", format!("{}, {}", params.drive_torque, params.windage_coefficient)));
+                }
+                Some(SpinModel { params, inertia, quantum: options.speed_quantum })
+            }
+        };
+        for a in &rotor.ambs {
+            if let Some(amp) = &a.amplifier {
+                let ok = amp.inductance.is_finite() && amp.inductance > 0.0 && amp.resistance.is_finite() && amp.resistance >= 0.0
+                    && amp.bus_voltage.is_finite() && amp.bus_voltage > 0.0
+                    && match amp.current_loop { crate::model::CurrentLoop::Pi { bandwidth_hz } => bandwidth_hz.is_finite() && bandwidth_hz > 0.0, _ => true };
+                if !ok {
+                    return Err(invalid("amplifier", "L > 0 H, R >= 0 ohm, V_dc > 0 V (and a positive PI bandwidth)", format!("{amp:?} at AMB '{}'", a.name)));
+                }
+                if amp.resistance * a.max_current > amp.bus_voltage {
+                    return Err(invalid("amplifier", "a bus voltage that can hold max_current (R x i_max <= V_dc)", format!("{} V for {} V at AMB '{}'", amp.bus_voltage, amp.resistance * a.max_current, a.name)));
+                }
+            }
+        }
+        let amplifiers: Vec<Option<Amplifier>> = rotor.ambs.iter().flat_map(|a| [a.amplifier, a.amplifier]).collect();
+        let mats = assemble(&rotor);
+        let local = LocalDofs::new(&rotor);
+        let structure = match options.model {
+            ModelKind::Full { .. } => Structure::full(&mats, &local, options.gravity),
+            ModelKind::Reduced { modes, .. } => {
+                let t = craig_bampton(&mats, &local.unique(), modes)?;
+                Structure::projected(&mats, &local, options.gravity, t)
+            }
+        };
+        let n_tdb = 2 * rotor.tdbs.len();
+        let mut nonlinear_rows: Vec<usize> = (local.tdb..local.tdb + n_tdb).collect();
+        if options.amb_model == AmbForceModel::BiasFlux {
+            nonlinear_rows.extend(local.amb..local.amb + 2 * rotor.ambs.len());
+        }
+        let pn = DMatrix::from_fn(nonlinear_rows.len(), structure.n(), |i, j| structure.local[(nonlinear_rows[i], j)]);
+        let fault = FaultMode::None;
+        let stiffness = [FaultMode::None, FaultMode::PowerLoss, FaultMode::ControllerTrip]
+            .map(|f| Arc::new(Self::stiffness_for(&rotor, &options, &local, &structure, f)));
+        let damping = SharedCache::default();
+        let d = damping.get_or_build(options.spin.to_bits(), || structure.damping(options.spin));
+        let mut hht = Hht::new(options.hht, structure.mass.clone(), d, options.spin.to_bits(), stiffness[fault_index(fault)].clone(),
+                               fault_index(fault) as u64, pn, structure.local.clone())?;
+        hht.set_error_estimate(matches!(options.model, ModelKind::Full { .. }));
+        let n = structure.n();
+        let currents = vec![0.0; 2 * rotor.ambs.len()];
+        let noise = (options.sensor_noise > 0.0).then(|| Normal::new(0.0, options.sensor_noise).expect("validated"));
+        let n_local = local.len();
+        let n_tdb_dofs = 2 * rotor.tdbs.len();
+        let unbalance = rotor.unbalance;
+        let has_amplifier = amplifiers.iter().any(Option::is_some);
+        let n_channels = currents.len();
+        let spin_state = spin_model.map(|_| SpinState {
+            speed: options.spin,
+            matrix_speed: options.spin,
+            angle: unbalance.map_or(0.0, |u| u.phase),
+            acceleration: 0.0,
+        });
+        let mut sim = Self {
+            run: SimState {
+                state: HhtState::placeholder(n),
+                time: 0.0,
+                currents,
+                fault,
+                stats: vec![TdbStats { armed: true, ..Default::default() }; rotor.tdbs.len()],
+                rng: ChaCha8Rng::seed_from_u64(options.seed),
+                level: 0,
+                steps: 0,
+                diverged: None,
+                unbalance,
+                free_periods: 0,
+                spin_state,
+                race: vec![0.0; rotor.tdbs.len()],
+                amp_state: if has_amplifier { vec![AmplifierState::default(); n_channels] } else { Vec::new() },
+                coil: if has_amplifier { vec![0.0; n_channels] } else { Vec::new() },
+                energy: EnergyLog::default(),
+            },
+            hht,
+            f_local: DVector::zeros(n_local),
+            tdb_u: DVector::zeros(n_tdb_dofs),
+            tdb_w: DVector::zeros(n_tdb_dofs),
+            free_flight: None,
+            free_flight_failed: None,
+            last_forces: vec![TdbForce::default(); rotor.tdbs.len()],
+            noise,
+            spin: options.spin,
+            amp_saved: if has_amplifier { vec![AmplifierState::default(); n_channels] } else { Vec::new() },
+            free_flight_key: (0, 0),
+            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), spin: spin_model, amplifiers }),
+            options,
+        };
+        sim.set_state(DVector::zeros(n), DVector::zeros(n));
+        Ok(sim)
+    }
+
+    /// Commanded control currents, `[AMB₀ x, AMB₀ y, AMB₁ x, …]` (A); saturated at ±i_max and
+    /// held until the next call (zero-order hold). NaN commands count as 0.
+    pub fn set_currents(&mut self, currents: &[f64]) -> Result<(), RotorError> {
+        if currents.len() != self.run.currents.len() {
+            return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.run.currents.len()), got: format!("{} values", currents.len()) });
+        }
+        let before = self.external_local(self.run.time);
+        for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
+            for axis in 0..2 {
+                self.run.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
+            }
+        }
+        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH.
+        let delta = self.external_local(self.run.time) - before;
+        self.hht.apply_local_force_jump(&mut self.run.state, &delta);
+        Ok(())
+    }
+
+    /// Switches the AMB fault mode (takes effect immediately).
+    pub fn set_fault(&mut self, fault: FaultMode) {
+        if fault != self.run.fault {
+            self.run.fault = fault;
+            if fault != FaultMode::None {
+                // Power loss or trip: the amplifiers stop driving (coils de-energised); they
+                // restart from zero current when the fault ends.
+                self.run.amp_state.iter_mut().for_each(|a| *a = AmplifierState::default());
+                self.run.coil.iter_mut().for_each(|c| *c = 0.0);
+            }
+            self.set_hht_stiffness(fault);
+            let (q, v) = (self.run.state.q.clone(), self.run.state.v.clone());
+            self.set_state(q, v);
+        }
+    }
+
+    /// Control periods integrated by the exact free-flight map so far (the rest used HHT).
+    pub fn free_periods(&self) -> u64 {
+        self.run.free_periods
+    }
+
+    /// The rotor as built; its `unbalance` is the one at construction (see [`Simulation::unbalance`]).
+    pub fn rotor(&self) -> &Rotor {
+        &self.shared.rotor
+    }
+
+    /// The unbalance simulated now (restart may have changed it).
+    pub fn unbalance(&self) -> Option<Unbalance> {
+        self.run.unbalance
+    }
+
+    /// D = C + Ω G at the current spin, in generalised coordinates.
+    pub fn damping(&self) -> &DMatrix<f64> {
+        self.hht.damping()
+    }
+
+    /// Heap bytes owned by this simulation alone, and bytes of the model data it shares with
+    /// its clones (structure, reduction, stiffness variants, HHT model), as
+    /// (own, shared). Counts the matrix and vector payloads, not allocator overhead.
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        let f = std::mem::size_of::<f64>();
+        let s = &self.run.state;
+        let own_vectors = s.q.len() + s.v.len() + s.a.len() + s.q.len() + s.nonlinear_forces.len()
+            + self.f_local.len() + self.tdb_u.len() + self.tdb_w.len() + self.run.currents.len();
+        let own = own_vectors * f + self.hht.own_heap_bytes() + self.free_flight.as_ref().map_or(0, |m| m.heap_bytes())
+            + self.run.stats.len() * std::mem::size_of::<TdbStats>() + self.last_forces.len() * std::mem::size_of::<TdbForce>();
+        let st = &self.shared.structure;
+        let structure = st.mass.len() + st.stiffness.len() + st.base_damping.len() + st.gyroscopic.len() + st.gravity.len()
+            + st.local.len() + st.to_physical.as_ref().map_or(0, |t| t.len());
+        let stiffness: usize = self.shared.stiffness.iter().map(|k| k.len()).sum();
+        (own, (structure + stiffness) * f + self.hht.shared_heap_bytes())
+    }
+
+    pub fn options(&self) -> &SimOptions {
+        &self.options
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.run.time
+    }
+
+    /// Integration steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.run.steps
+    }
+
+    pub fn fault(&self) -> FaultMode {
+        self.run.fault
+    }
+
+    /// Saturated currents currently held (A).
+    pub fn currents(&self) -> &[f64] {
+        &self.run.currents
+    }
+
+    /// Generalised state (q, q̇) — physical DoFs for the full model.
+    pub fn generalised_state(&self) -> (&DVector<f64>, &DVector<f64>) {
+        (&self.run.state.q, &self.run.state.v)
+    }
+
+    /// Physical displacements and velocities of every DoF (reconstructed for the reduced model).
+    pub fn physical_state(&self) -> (DVector<f64>, DVector<f64>) {
+        (self.shared.structure.physical(&self.run.state.q), self.shared.structure.physical(&self.run.state.v))
+    }
+
+    /// Displacements at the local DoFs (order of [`LocalDofs`]).
+    pub fn local_displacements(&self) -> DVector<f64> {
+        &self.shared.structure.local * &self.run.state.q
+    }
+
+    /// Sensor signals `[S₀ x, S₀ y, S₁ x, …]` (m), with noise if configured.
+    pub fn sensors(&mut self) -> Vec<f64> {
+        let u = self.local_displacements();
+        let n = 2 * self.shared.rotor.ambs.len();
+        let mut out: Vec<f64> = (0..n).map(|k| u[self.shared.local.sensor + k]).collect();
+        if let Some(noise) = self.noise {
+            for v in &mut out {
+                *v += noise.sample(&mut self.run.rng);
+            }
+        }
+        out
+    }
+
+    /// Sensor velocities (m/s), noise-free.
+    pub fn sensor_velocities(&self) -> Vec<f64> {
+        let w = &self.shared.structure.local * &self.run.state.v;
+        (0..2 * self.shared.rotor.ambs.len()).map(|k| w[self.shared.local.sensor + k]).collect()
+    }
+
+    /// Forces of each TDB on the rotor at the current state.
+    pub fn tdb_forces(&self) -> &[TdbForce] {
+        &self.last_forces
+    }
+
+    pub fn tdb_stats(&self) -> &[TdbStats] {
+        &self.run.stats
+    }
+
+    /// Current spin speed Ω (rad/s): the constant `options.spin`, or the spin state.
+    pub fn spin(&self) -> f64 {
+        self.spin
+    }
+
+    /// Spin state (speed, matrix speed, angle, acceleration); `None` at constant speed.
+    pub fn spin_state(&self) -> Option<SpinState> {
+        self.run.spin_state
+    }
+
+    /// Polar inertia I_p used by the spin dynamics (kg m²), if the speed is a state.
+    pub fn spin_inertia(&self) -> Option<f64> {
+        self.shared.spin.map(|m| m.inertia)
+    }
+
+    /// Race speeds of the TDBs (rad/s; 0 for sleeves).
+    pub fn race_speeds(&self) -> &[f64] {
+        &self.run.race
+    }
+
+    /// Coil currents `[AMB₀ x, AMB₀ y, …]` (A): the amplifier outputs, or the held commands
+    /// without amplifier model.
+    pub fn coil_currents(&self) -> &[f64] {
+        self.applied_currents()
+    }
+
+    /// Energy dissipated since the last [`Simulation::reset_stats`] (only integrated with spin
+    /// dynamics or rolling TDBs; zero otherwise).
+    pub fn energy_log(&self) -> EnergyLog {
+        self.run.energy
+    }
+
+    /// Local DoF layout.
+    pub fn local_dofs(&self) -> &LocalDofs {
+        &self.shared.local
+    }
+
+    /// The linear structure (M, K, C, G, P, …); D at the current spin is [`Simulation::damping`].
+    pub fn structure(&self) -> &Structure {
+        &self.shared.structure
+    }
+
+    pub(crate) fn nonlinear_rows(&self) -> &[usize] {
+        &self.shared.nonlinear_rows
+    }
+
+    /// Nonlinear local forces of a non-rotating rotor at rest (zero velocity, no spin, so no
+    /// friction) at the local displacements `u_local`.
+    pub(crate) fn static_nonlinear_forces_at(&self, u_local: &DVector<f64>) -> Vec<f64> {
+        let u: Vec<f64> = self.shared.nonlinear_rows.iter().map(|&r| u_local[r]).collect();
+        let w = vec![0.0; u.len()];
+        let mut f = vec![0.0; u.len()];
+        let no_race = vec![0.0; self.run.race.len()];
+        let forces = Forces { spin: 0.0, race: &no_race, ..self.forces() };
+        forces.nonlinear(&u, &w, &mut f);
+        f
+    }
+
+    /// Stiffness with the AMB negative stiffness of a fault mode (generalised coordinates).
+    pub(crate) fn stiffness_with(&self, fault: FaultMode) -> DMatrix<f64> {
+        (*self.shared.stiffness[fault_index(fault)]).clone()
+    }
+
+    /// Stiffness integrated now: K with the AMB negative stiffness of the current fault mode.
+    pub fn current_stiffness(&self) -> &DMatrix<f64> {
+        self.hht.stiffness()
+    }
+
+    /// Rows of the local DoFs with state-dependent forces (TDBs, and AMBs for bias flux).
+    pub fn nonlinear_local_rows(&self) -> &[usize] {
+        &self.shared.nonlinear_rows
+    }
+}
+
+impl std::fmt::Display for SimError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimError::Diverged(m) => write!(f, "simulation diverged: {m}"),
+            SimError::Invalid(m) => write!(f, "invalid simulation input: {m}"),
+            SimError::Interrupted => write!(f, "interrupted"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}

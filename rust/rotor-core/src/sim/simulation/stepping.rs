@@ -1,0 +1,425 @@
+//! One control period of a [`Simulation`]: HHT substeps or the exact free-flight map, the
+//! adaptive full model, amplifiers, spin dynamics and TDB statistics.
+
+use super::*;
+
+impl Simulation {
+    pub(super) fn forces(&self) -> Forces<'_> {
+        forces_of(&self.shared.rotor, &self.options, self.run.fault, self.applied_currents(), self.spin, &self.run.race, 0.0)
+    }
+
+    /// The currents the force laws see: the coil currents with an amplifier model, else the
+    /// held commands.
+    pub(super) fn applied_currents(&self) -> &[f64] {
+        if self.run.coil.is_empty() { &self.run.currents } else { &self.run.coil }
+    }
+
+    /// Advances the amplifiers by h towards the held commands (nothing without amplifiers).
+    pub(super) fn advance_amplifiers(&mut self, h: f64) {
+        if self.run.coil.is_empty() {
+            return;
+        }
+        let shared = &*self.shared;
+        for (k, amp) in shared.amplifiers.iter().enumerate() {
+            match amp {
+                Some(a) => self.run.amp_state[k] = amplifier::advance(a, self.run.amp_state[k], self.run.currents[k], h),
+                None => self.run.amp_state[k] = AmplifierState { current: self.run.currents[k], integral: 0.0 },
+            }
+            self.run.coil[k] = self.run.amp_state[k].current;
+        }
+    }
+
+    pub(super) fn save_amplifiers(&mut self) {
+        if !self.run.coil.is_empty() {
+            self.amp_saved.copy_from_slice(&self.run.amp_state);
+        }
+    }
+
+    pub(super) fn restore_amplifiers(&mut self) {
+        if !self.run.coil.is_empty() {
+            self.run.amp_state.copy_from_slice(&self.amp_saved);
+            for (c, s) in self.run.coil.iter_mut().zip(&self.run.amp_state) {
+                *c = s.current;
+            }
+        }
+    }
+
+    /// Amplifiers in steady state at the held commands (coil current = command), e.g. for a
+    /// start levitated on static currents.
+    pub(crate) fn settle_amplifiers(&mut self) {
+        if self.run.coil.is_empty() {
+            return;
+        }
+        let before = self.external_local(self.run.time);
+        for (k, amp) in self.shared.amplifiers.iter().enumerate() {
+            let i = self.run.currents[k];
+            self.run.amp_state[k] = match amp {
+                Some(a) => AmplifierState::steady(a, i),
+                None => AmplifierState { current: i, integral: 0.0 },
+            };
+            self.run.coil[k] = i;
+        }
+        let delta = self.external_local(self.run.time) - before;
+        self.hht.apply_local_force_jump(&mut self.run.state, &delta);
+    }
+
+    /// Whether the drive holds the speed now (spin dynamics with the hold-while-powered drive
+    /// and the AMBs powered and controlled).
+    pub(super) fn spin_held(&self) -> bool {
+        match &self.shared.spin {
+            None => true,
+            Some(m) => m.params.drive == SpinDrive::HoldWhilePowered && self.run.fault == FaultMode::None,
+        }
+    }
+
+    /// Rotation angle of the unbalance at time t ≥ the current time, and Ω̇.
+    pub(super) fn unbalance_angle(&self, u: &Unbalance, t: f64) -> (f64, f64) {
+        match &self.run.spin_state {
+            None => (self.spin * t + u.phase, 0.0),
+            Some(s) => (s.angle + s.speed * (t - self.run.time), s.acceleration),
+        }
+    }
+
+    /// Spin update after an accepted step of length h (spin dynamics only): explicit in the
+    /// torques at the end of the step, Ω₁ = Ω₀ + h (Σ R F_t + T_drive − c_w Ω₀|Ω₀|) / I_p; angle by
+    /// the trapezoidal rule; D requantised once |Ω − Ω_q| > δ/2.
+    pub(super) fn advance_spin(&mut self, h: f64) {
+        let (Some(model), Some(mut st)) = (self.shared.spin, self.run.spin_state) else { return };
+        let held = self.spin_held();
+        let old = st.speed;
+        if held {
+            st.acceleration = 0.0;
+        } else {
+            let friction: f64 = self.last_forces.iter().zip(&self.shared.rotor.tdbs).map(|(f, t)| f.spin_torque(t)).sum();
+            let external = model.params.drive_torque - model.params.windage_coefficient * old * old.abs();
+            let torque = friction + external;
+            st.acceleration = torque / model.inertia;
+            st.speed = old + h * st.acceleration;
+            // Work of the constant-over-the-step external torque on the turned angle.
+            self.run.energy.spin_drive_j += external * 0.5 * h * (old + st.speed);
+        }
+        st.angle += 0.5 * h * (old + st.speed);
+        self.spin = st.speed;
+        if (st.speed - st.matrix_speed).abs() > 0.5 * model.quantum {
+            st.matrix_speed = model.quantum * (st.speed / model.quantum).round();
+            self.run.spin_state = Some(st);
+            self.set_hht_spin(st.matrix_speed);
+        } else {
+            self.run.spin_state = Some(st);
+        }
+    }
+
+    /// The speed of the matrices D = C + Ω G (Ω_q with spin dynamics, else Ω).
+    pub(super) fn matrix_spin(&self) -> f64 {
+        self.run.spin_state.map_or(self.spin, |s| s.matrix_speed)
+    }
+
+    /// State-independent local forces (linear-AMB current forces, unbalance) at time t.
+    pub(super) fn external_local(&self, t: f64) -> DVector<f64> {
+        let mut local = DVector::zeros(self.shared.local.len());
+        self.write_external_local(t, &mut local);
+        local
+    }
+
+    /// [`Simulation::external_local`] into a preallocated vector.
+    pub(super) fn write_external_local(&self, t: f64, local: &mut DVector<f64>) {
+        let layout = &self.shared.local;
+        local.fill(0.0);
+        if self.options.amb_model == AmbForceModel::Linear && self.run.fault == FaultMode::None {
+            let currents = self.applied_currents();
+            for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
+                for axis in 0..2 {
+                    local[layout.amb + 2 * j + axis] = a.current_stiffness * saturate(a, currents[2 * j + axis]);
+                }
+            }
+        }
+        if let (Some(u), Some(o)) = (self.run.unbalance, layout.unbalance) {
+            let amplitude = u.magnitude * self.spin * self.spin;
+            let (angle, acceleration) = self.unbalance_angle(&u, t);
+            local[o] += amplitude * angle.cos();
+            local[o + 1] += amplitude * angle.sin();
+            if acceleration != 0.0 {
+                // Tangential part m e Ω̇ (−sin θ, cos θ) of a speed-varying unbalance.
+                let tangential = u.magnitude * acceleration;
+                local[o] -= tangential * angle.sin();
+                local[o + 1] += tangential * angle.cos();
+            }
+        }
+    }
+
+    /// Gravity plus the state-independent local forces at time t, in generalised coordinates.
+    pub(super) fn external(&self, t: f64) -> DVector<f64> {
+        &self.shared.structure.gravity + self.shared.structure.local.transpose() * self.external_local(t)
+    }
+
+    /// Advances one control period. After a divergence every call returns the error again.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if let Some(e) = &self.run.diverged {
+            return Err(SimError::Diverged(e.clone()));
+        }
+        let model = self.options.model;
+        let result = match model {
+            ModelKind::Reduced { .. } if self.free_period() => Ok(()),
+            ModelKind::Reduced { substeps, .. } => {
+                let h = self.options.control_period / substeps as f64;
+                let t0 = self.run.time;
+                (1..=substeps).try_for_each(|k| self.substep(h, t0 + k as f64 * h))
+            }
+            ModelKind::Full { tolerance } => self.adaptive_period(tolerance),
+        };
+        if let Err(e) = result {
+            let message = e.to_string();
+            self.run.diverged = Some(message.clone());
+            return Err(SimError::Diverged(message));
+        }
+        Ok(())
+    }
+
+    /// Integrates this control period with the exact free-flight map if that is enabled, the
+    /// AMBs are linear and powered and the TDBs stay clear ([`super::free_flight`]). Returns
+    /// false (nothing changed) otherwise.
+    pub(super) fn free_period(&mut self) -> bool {
+        // The map holds the speed and the currents constant over the period: not with a
+        // varying speed or an amplifier model.
+        if !(self.options.free_flight && self.run.fault == FaultMode::None && self.options.amb_model == AmbForceModel::Linear)
+            || !self.run.coil.is_empty() || !self.spin_held()
+        {
+            return false;
+        }
+        let (spin, period) = (self.spin, self.options.control_period);
+        let matrix_spin = self.matrix_spin();
+        let key_spins = (spin.to_bits(), matrix_spin.to_bits());
+        if !(self.free_flight.as_ref().is_some_and(|f| f.matches(spin, period)) && self.free_flight_key == key_spins) {
+            let key = (spin.to_bits(), period.to_bits());
+            if self.free_flight_failed == Some(key) {
+                return false;
+            }
+            let maps = self.shared.free_flight.get_or_try_build((key_spins.0, key_spins.1, period.to_bits()), || self.build_free_flight());
+            if maps.is_none() {
+                self.free_flight_failed = Some(key);
+            }
+            self.free_flight = maps.map(|m| Box::new(FreeFlight::from_maps(m)));
+            self.free_flight_key = key_spins;
+        }
+        let w = match (self.run.unbalance, self.shared.local.unbalance) {
+            (Some(u), Some(_)) => {
+                let (amplitude, angle) = (u.magnitude * spin * spin, self.unbalance_angle(&u, self.run.time).0);
+                [amplitude * angle.cos(), amplitude * angle.sin()]
+            }
+            _ => [0.0, 0.0],
+        };
+        let Some(map) = self.free_flight.as_mut() else { return false };
+        let Some((q, v)) = map.advance(&self.run.state.q, &self.run.state.v, w, &self.run.currents) else { return false };
+        let (q, v) = (DVector::from_column_slice(q), DVector::from_column_slice(v));
+        self.run.time += period;
+        self.run.steps += 1;
+        self.run.free_periods += 1;
+        if let Some(st) = self.run.spin_state.as_mut() {
+            st.angle += spin * period; // held speed
+            st.acceleration = 0.0;
+        }
+        self.coast_races(period);
+        self.set_state(q, v);
+        // Zero TDB forces: statistics re-arm exactly as after an HHT step out of contact.
+        for (i, f) in self.last_forces.iter().enumerate() {
+            self.run.stats[i].update(f, self.options.impact_threshold);
+        }
+        true
+    }
+
+    pub(super) fn build_free_flight(&self) -> Option<FreeFlightMaps> {
+        let shared = &*self.shared;
+        let (st, layout) = (&shared.structure, &shared.local);
+        let amb_force_rows = DMatrix::from_fn(self.run.currents.len(), st.n(), |k, j| {
+            st.local[(layout.amb + k, j)] * shared.rotor.ambs[k / 2].current_stiffness
+        });
+        let n_tdb = 2 * shared.rotor.tdbs.len();
+        let model = FreeFlightModel {
+            mass: &st.mass,
+            damping: self.hht.damping(),
+            stiffness: &shared.stiffness[fault_index(FaultMode::None)],
+            gravity: &st.gravity,
+            amb_force_rows,
+            unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
+            p_tdb: st.local.rows(layout.tdb, n_tdb).into_owned(),
+            clearance: shared.rotor.tdbs.iter().map(|t| t.clearance).collect(),
+        };
+        FreeFlightMaps::new(&model, self.spin, self.options.control_period)
+    }
+
+    /// One step to `t_end` of length h; updates statistics and checks divergence. If the
+    /// contact iteration fails (it can at a grazing first touch, where the force law has a
+    /// kink), the step is retried as two half steps, recursively down to h / 2^MAX_BISECTIONS;
+    /// in normal operation the cost stays fixed.
+    pub(super) fn substep(&mut self, h: f64, t_end: f64) -> Result<(), RotorError> {
+        self.substep_bisecting(h, t_end, 0)
+    }
+
+    pub(super) fn substep_bisecting(&mut self, h: f64, t_end: f64, depth: u32) -> Result<(), RotorError> {
+        self.save_amplifiers();
+        self.advance_amplifiers(h);
+        let mut f = std::mem::take(&mut self.f_local);
+        self.write_external_local(t_end, &mut f);
+        let shared = &*self.shared;
+        let currents = if self.run.coil.is_empty() { &self.run.currents } else { &self.run.coil };
+        let forces = forces_of(&shared.rotor, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
+        let result = self.hht.step(&mut self.run.state, h, &shared.structure.gravity, &f, &forces);
+        self.f_local = f;
+        match result {
+            Ok(_) => {
+                self.run.time = t_end;
+                self.run.steps += 1;
+                self.after_step(h)
+            }
+            Err(_) if depth < MAX_BISECTIONS => {
+                // The state is unchanged on error: redo the interval as two halves.
+                self.restore_amplifiers();
+                self.substep_bisecting(h / 2.0, t_end - h / 2.0, depth + 1)?;
+                self.substep_bisecting(h / 2.0, t_end, depth + 1)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    pub(super) fn adaptive_period(&mut self, tolerance: f64) -> Result<(), RotorError> {
+        let tc = self.options.control_period;
+        let t_start = self.run.time;
+        let mut done: u64 = 0; // in units of the finest level
+        let total: u64 = 1 << MAX_LEVEL;
+        let mut good_steps = 0;
+        while done < total {
+            let stride = 1u64 << (MAX_LEVEL - self.run.level);
+            let h = tc / (1u64 << self.run.level) as f64;
+            let t_end = t_start + tc * ((done + stride) as f64 / total as f64);
+            self.save_amplifiers();
+            self.advance_amplifiers(h);
+            let f = self.external_local(t_end);
+            let saved = self.run.state.clone();
+            let shared = &*self.shared;
+            let currents = if self.run.coil.is_empty() { &self.run.currents } else { &self.run.coil };
+            let forces = forces_of(&shared.rotor, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
+            let report = self.hht.step(&mut self.run.state, h, &shared.structure.gravity, &f, &forces);
+            let accept = match &report {
+                Ok(r) => r.local_error <= tolerance,
+                Err(_) => false,
+            };
+            if !accept && self.run.level < MAX_LEVEL {
+                self.run.state = saved;
+                self.restore_amplifiers();
+                self.run.level += 1;
+                good_steps = 0;
+                continue;
+            }
+            let last = report?.local_error;
+            done += stride;
+            self.run.time = t_end;
+            self.run.steps += 1;
+            self.after_step(h)?;
+            good_steps += 1;
+            // Coarsen when the error is well below the bound and the next step stays aligned.
+            if last < 0.05 * tolerance && good_steps >= 4 && self.run.level > 0 && done % (stride * 2) == 0 {
+                self.run.level -= 1;
+                good_steps = 0;
+            }
+        }
+        Ok(())
+    }
+
+    /// After an accepted step of length h: TDB forces (and race speeds) at the new state,
+    /// statistics, dissipated energy, spin update, divergence check.
+    pub(super) fn after_step(&mut self, h: f64) -> Result<(), RotorError> {
+        self.refresh_tdb_forces_after(h);
+        if self.shared.spin.is_some() || self.run.race.iter().any(|&w| w != 0.0) || self.has_rolling() {
+            let (p_friction, p_drag) = self.dissipation_powers();
+            let e = &mut self.run.energy;
+            e.friction_j += 0.5 * h * (e.last_power[0] + p_friction);
+            e.race_drag_j += 0.5 * h * (e.last_power[1] + p_drag);
+            e.last_power[0] = p_friction;
+            e.last_power[1] = p_drag;
+        }
+        self.advance_spin(h);
+        for (i, f) in self.last_forces.iter().enumerate() {
+            self.run.stats[i].update(f, self.options.impact_threshold);
+            let tdb = &self.shared.rotor.tdbs[i];
+            let limit = self.options.divergence_penetration * tdb.clearance;
+            if !(f.penetration < limit) {
+                return Err(RotorError::Numerical {
+                    what: "time integration",
+                    detail: format!("runaway penetration {:e} m at {} (limit {limit:e} m)", f.penetration, tdb.name),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn has_rolling(&self) -> bool {
+        self.shared.rotor.tdbs.iter().any(|t| matches!(t.kind, TdbKind::Rolling(_)))
+    }
+
+    /// Friction power −Σ F_t v_r and race drag power Σ T_drag ω at the current forces (W).
+    pub(super) fn dissipation_powers(&self) -> (f64, f64) {
+        let friction: f64 = self.last_forces.iter().map(TdbForce::slip_power).sum();
+        let drag: f64 = self
+            .shared
+            .rotor
+            .tdbs
+            .iter()
+            .zip(&self.last_forces)
+            .zip(&self.run.race)
+            .map(|((t, f), &w)| match &t.kind {
+                TdbKind::Sleeve => 0.0,
+                TdbKind::Rolling(r) => {
+                    let coulomb = r.race_drag_torque + r.bearing_friction * f.normal * t.radius;
+                    let omega_eps = (t.friction_velocity.abs() / t.radius).max(f64::MIN_POSITIVE);
+                    (coulomb * (w / omega_eps).tanh() + r.race_viscous_drag * w) * w
+                }
+            })
+            .sum();
+        (friction, drag)
+    }
+
+    /// Races of rolling TDBs out of contact over τ (free-flight periods): drag only, backward Euler.
+    pub(super) fn coast_races(&mut self, tau: f64) {
+        if !self.has_rolling() {
+            return;
+        }
+        let shared = &*self.shared;
+        for (i, t) in shared.rotor.tdbs.iter().enumerate() {
+            if let TdbKind::Rolling(r) = &t.kind {
+                let none = normal_force(t, 0.0, 0.0, 0.0, 0.0);
+                self.run.race[i] = race_speed_after(t, r, &none, self.spin, self.run.race[i], tau);
+            }
+        }
+    }
+
+    /// TDB forces at the current state (the TDB rows come first in Pₙ, see `new`).
+    pub(super) fn refresh_tdb_forces(&mut self) {
+        self.refresh_tdb_forces_after(0.0);
+    }
+
+    /// [`Simulation::refresh_tdb_forces`] at the end of a step of length h: rolling TDBs also
+    /// advance their race speeds (h = 0: at the current race speeds).
+    pub(super) fn refresh_tdb_forces_after(&mut self, h: f64) {
+        let shared = &*self.shared;
+        let p = &shared.structure.local;
+        let first = shared.local.tdb;
+        for k in 0..self.tdb_u.len() {
+            let row = p.row(first + k);
+            self.tdb_u[k] = row.tr_dot(&self.run.state.q);
+            self.tdb_w[k] = row.tr_dot(&self.run.state.v);
+        }
+        for (i, t) in shared.rotor.tdbs.iter().enumerate() {
+            let (u, w) = (&self.tdb_u, &self.tdb_w);
+            self.last_forces[i] = match &t.kind {
+                TdbKind::Sleeve => tdb_force(t, u[2 * i], u[2 * i + 1], w[2 * i], w[2 * i + 1], self.spin),
+                TdbKind::Rolling(r) => {
+                    let (f, race) = rolling_tdb_force(t, r, u[2 * i], u[2 * i + 1], w[2 * i], w[2 * i + 1], self.spin, self.run.race[i], h);
+                    self.run.race[i] = race;
+                    f
+                }
+            };
+        }
+    }
+
+    // --- readers -------------------------------------------------------------------------
+}
