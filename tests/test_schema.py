@@ -131,3 +131,16 @@ def test_the_observation_layout_is_the_cores():
     assert obs[spin] == pytest.approx(75.0 / _core.SPIN_REFERENCE_HZ, rel=1e-6)
     power = next(b for b in blocks if b["name"] == "power_on")["start"]
     assert obs[power] == 1.0
+
+
+def test_env_args_are_read_only_and_survive_copy_and_pickle():
+    import copy
+    import pickle
+
+    args = RotorDropEnv(modes=20).args
+    for clone in (copy.deepcopy(args), pickle.loads(pickle.dumps(args))):
+        assert dict(clone) == dict(args) and clone.modes == 20
+    with pytest.raises(AttributeError, match="read-only"):
+        args.modes = 3
+    with pytest.raises(AttributeError, match="no argument 'mode'"):
+        _ = args.mode

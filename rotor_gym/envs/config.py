@@ -38,10 +38,15 @@ class EnvArgs(Mapping[str, Any]):
         object.__setattr__(self, "_values", values)
 
     def __getattr__(self, name: str) -> Any:
-        try:
-            return self._values[name]
-        except KeyError:
-            raise AttributeError(f"EnvArgs has no argument {name!r}") from None
+        values = self.__dict__.get("_values")  # absent while copy/pickle rebuild the object
+        if values is None or name not in values:
+            raise AttributeError(f"EnvArgs has no argument {name!r}")
+        return values[name]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        v = dict(self._values)
+        task, rotor, lqr = v.pop("task"), v.pop("rotor"), v.pop("lqr_weights")
+        return (EnvArgs, (task, v, rotor, lqr))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("EnvArgs is read-only")
