@@ -62,6 +62,10 @@ pub enum RotorError {
     InvalidValue { name: String, detail: String },
     #[error("numerical failure in {what}: {detail}")]
     Numerical { what: &'static str, detail: String },
+    /// A time integration diverged (non-finite state, runaway penetration, failed contact
+    /// iteration); the simulation stays stopped.
+    #[error("simulation diverged: {detail}")]
+    Diverged { detail: String },
     /// The host asked the work to stop (Ctrl-C; see [`crate::interrupt`]).
     #[error("interrupted during {during}")]
     Interrupted { during: &'static str },

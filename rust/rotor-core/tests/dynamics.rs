@@ -10,7 +10,8 @@ use rotor_core::model::{RayleighDamping, Unbalance};
 use rotor_core::presets;
 use rotor_core::scenario::drop::run_drop;
 use rotor_core::sim::hht::HhtParams;
-use rotor_core::sim::{ModelKind, SimError, SimOptions, Simulation};
+use rotor_core::sim::{ModelKind, SimOptions, Simulation};
+use rotor_core::RotorError;
 use std::f64::consts::PI;
 
 #[test]
@@ -236,7 +237,7 @@ fn divergence_stops_the_simulation_with_finite_output() {
             break;
         }
     }
-    let Some(SimError::Diverged(message)) = error else {
+    let Some(RotorError::Diverged { detail: message }) = error else {
         panic!("the simulation must report divergence, got {error:?}");
     };
     assert!(message.contains("penetration") || message.contains("non-finite") || message.contains("Newton"), "{message}");

@@ -65,6 +65,7 @@ pub fn to_py(err: RotorError) -> PyErr {
         RotorError::UnknownPreset { .. } | RotorError::InvalidArgument { .. } | RotorError::InvalidValue { .. } => PyValueError::new_err(err.to_string()),
         RotorError::UnknownArgument { .. } => pyo3::exceptions::PyTypeError::new_err(err.to_string()),
         RotorError::Numerical { .. } => raise_named(py, "NumericalError", err.to_string()),
+        RotorError::Diverged { .. } => raise_named(py, "SimulationDiverged", err.to_string()),
         RotorError::Interrupted { during } => crate::interrupt::interrupted(py, during),
     })
 }

@@ -13,7 +13,8 @@ use pyo3::types::{PyDict, PyList};
 use rotor_core::forces::amb::FaultMode;
 use rotor_core::scenario::drop::{run_drop, DropReport};
 use crate::options;
-use rotor_core::sim::{ModelKind, Recording, SimError, SimSpec, Simulation};
+use rotor_core::sim::{ModelKind, Recording, SimSpec, Simulation};
+use rotor_core::RotorError;
 use std::sync::Mutex;
 
 /// The simulation arguments `kwargs` (see `rotor_core::sim::SimSpec`) over `base`.
@@ -99,13 +100,13 @@ impl PySimulation {
     }
 }
 
-/// Diverged → SimulationDiverged, Invalid → ValueError.
-fn sim_error(py: Python<'_>, e: SimError, time: Option<f64>) -> PyErr {
+/// Diverged → SimulationDiverged (with the time), interrupted → KeyboardInterrupt, the rest as `to_py`.
+fn sim_error(py: Python<'_>, e: RotorError, time: Option<f64>) -> PyErr {
     let at = time.map(|t| format!(" at t = {t:.6} s")).unwrap_or_default();
     match e {
-        SimError::Diverged(m) => raise_named(py, "SimulationDiverged", format!("simulation diverged{at}: {m}")),
-        SimError::Invalid(m) => PyValueError::new_err(m),
-        SimError::Interrupted => crate::interrupt::interrupted(py, "Simulation.run"),
+        RotorError::Diverged { detail } => raise_named(py, "SimulationDiverged", format!("simulation diverged{at}: {detail}")),
+        RotorError::Interrupted { .. } => crate::interrupt::interrupted(py, "Simulation.run"),
+        e => to_py(e),
     }
 }
 
@@ -266,7 +267,7 @@ impl PySimulation {
         let result = self.detached_with_controller(py, "Simulation.step", |s, mut c| {
             (0..periods).try_for_each(|_| {
                 if rotor_core::interrupt::check("Simulation.step").is_err() {
-                    return Err(SimError::Interrupted);
+                    return Err(RotorError::Interrupted { during: "Simulation.step" });
                 }
                 match c.as_deref_mut() {
                     Some(ctrl) => s.step_controlled(ctrl),

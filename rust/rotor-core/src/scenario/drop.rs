@@ -4,7 +4,7 @@
 use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
 use crate::model::{Rotor, TdbKind};
-use crate::sim::{Recording, SimError, SimOptions, Simulation, TdbStats};
+use crate::sim::{Recording, SimOptions, Simulation, TdbStats};
 use serde::Serialize;
 
 /// Peak loads of one TDB over the drop.
@@ -125,7 +125,7 @@ pub fn run_drop(rotor: &Rotor, options: SimOptions, duration: f64) -> Result<Dro
     let periods = (duration / sim.options().control_period).round().max(1.0) as usize;
     check_recorded_periods("duration", periods, sim.options().control_period)?;
     let (trace, error) = sim.run_recorded(periods, None);
-    if error == Some(SimError::Interrupted) {
+    if matches!(error, Some(RotorError::Interrupted { .. })) {
         return Err(RotorError::Interrupted { during: "the drop simulation" });
     }
     let diverged = error.map(|e| e.to_string());

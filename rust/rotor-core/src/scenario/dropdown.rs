@@ -9,7 +9,7 @@ use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
 use crate::model::Rotor;
 use crate::interrupt::Watch;
-use crate::sim::{Recording, SimError, SimOptions, Simulation};
+use crate::sim::{Recording, SimOptions, Simulation};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -104,7 +104,7 @@ pub fn run_dropdown(
             sim.run_recorded((drop_s / period).round() as usize, None)
         }
     };
-    if error == Some(SimError::Interrupted) {
+    if matches!(error, Some(RotorError::Interrupted { .. })) {
         return Err(RotorError::Interrupted { during: "the dropdown simulation" });
     }
     Ok(DropdownReport {

@@ -18,4 +18,4 @@ pub use linear_model::LinearModel;
 pub use options::{ModelKind, SimOptions};
 pub use recording::Recording;
 pub use spec::SimSpec;
-pub use simulation::{EnergyLog, SimError, SimSnapshot, SimState, Simulation, SpinState, TdbStats};
+pub use simulation::{EnergyLog, SimSnapshot, SimState, Simulation, SpinState, TdbStats};

@@ -1,6 +1,7 @@
 //! Time series of a simulation, sampled once per control period.
 
-use super::simulation::{SimError, Simulation};
+use super::simulation::Simulation;
+use crate::error::RotorError;
 use crate::control::LinearController;
 use serde::Serialize;
 
@@ -63,12 +64,12 @@ impl Simulation {
     /// held — recording the initial state and every period. Stops early at a divergence and
     /// returns what was recorded with the error; checks for an interruption request
     /// ([`crate::interrupt`]) before every period.
-    pub fn run_recorded(&mut self, periods: usize, mut controller: Option<&mut LinearController>) -> (Recording, Option<SimError>) {
+    pub fn run_recorded(&mut self, periods: usize, mut controller: Option<&mut LinearController>) -> (Recording, Option<RotorError>) {
         let mut rec = Recording::default();
         rec.sample(self);
         for _ in 0..periods {
             if crate::interrupt::check("simulation").is_err() {
-                return (rec, Some(SimError::Interrupted));
+                return (rec, Some(RotorError::Interrupted { during: "the simulation" }));
             }
             let result = match controller.as_deref_mut() {
                 Some(c) => self.step_controlled(c),

@@ -33,17 +33,6 @@ use std::sync::Arc;
 use model::*;
 pub use state::{EnergyLog, SimSnapshot, SimState, SpinState, TdbStats};
 
-/// Why a simulation stopped.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SimError {
-    /// Non-finite state, runaway penetration, or a failed contact iteration.
-    Diverged(String),
-    /// A caller error detected while stepping (e.g. a controller of the wrong dimensions).
-    Invalid(String),
-    /// The host asked the run to stop ([`crate::interrupt`]); the state is that of the last
-    /// whole control period, so the simulation can go on.
-    Interrupted,
-}
 
 /// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
 /// Cloning shares the immutable model (structure, reduction, stiffness variants, HHT model);
@@ -441,15 +430,3 @@ impl Simulation {
         &self.shared.nonlinear_rows
     }
 }
-
-impl std::fmt::Display for SimError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SimError::Diverged(m) => write!(f, "simulation diverged: {m}"),
-            SimError::Invalid(m) => write!(f, "invalid simulation input: {m}"),
-            SimError::Interrupted => write!(f, "interrupted"),
-        }
-    }
-}
-
-impl std::error::Error for SimError {}

@@ -153,9 +153,9 @@ impl Simulation {
     }
 
     /// Advances one control period. After a divergence every call returns the error again.
-    pub fn step(&mut self) -> Result<(), SimError> {
+    pub fn step(&mut self) -> Result<(), RotorError> {
         if let Some(e) = &self.run.diverged {
-            return Err(SimError::Diverged(e.clone()));
+            return Err(RotorError::Diverged { detail: e.clone() });
         }
         let model = self.options.model;
         let result = match model {
@@ -170,7 +170,7 @@ impl Simulation {
         if let Err(e) = result {
             let message = e.to_string();
             self.run.diverged = Some(message.clone());
-            return Err(SimError::Diverged(message));
+            return Err(RotorError::Diverged { detail: message });
         }
         Ok(())
     }
