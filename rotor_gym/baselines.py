@@ -39,6 +39,7 @@ class ScheduledLqrPolicy:
         self.grid_hz = np.array([d.speed_hz for d in designs])
         self.policies = [LqrPolicy(d, max_current, sensor_scale=sensor_scale) for d in designs]
         self.p = self.policies[0]._m["b_y"].shape[1]
+        self._spin = observation.index(self.p, "spin")
 
     @classmethod
     def for_env(cls, env: Any, grid_hz: Sequence[float] = DEFAULT_GRID_HZ) -> "ScheduledLqrPolicy":
@@ -52,7 +53,7 @@ class ScheduledLqrPolicy:
 
     def select(self, obs: np.ndarray) -> np.ndarray:
         """Index of the grid design nearest to each env's speed."""
-        speed_hz = np.atleast_2d(obs)[:, observation.index(self.p, "spin")] * SPIN_REFERENCE_HZ
+        speed_hz = np.atleast_2d(obs)[:, self._spin] * SPIN_REFERENCE_HZ
         return np.abs(speed_hz[:, None] - self.grid_hz[None, :]).argmin(axis=1)
 
     def predict(self, obs: Any, state: np.ndarray | None = None, episode_start: Any = None,
@@ -101,6 +102,7 @@ class UnbalanceRejectionLqrPolicy:
             raise ValueError(f"step_size: expected a value in (0, 1), got {step_size}")
         self.lqr = LqrPolicy(design, max_current, sensor_scale=sensor_scale)
         self.p = self.lqr._m["b_y"].shape[1]
+        self._spin, self._power = observation.index(self.p, "spin"), observation.index(self.p, "power_on")
         self.mu = step_size
         self.sample_time = design.sample_time
         self.sensor_scale = sensor_scale
@@ -125,10 +127,10 @@ class UnbalanceRejectionLqrPolicy:
         if episode_start is not None:
             s[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
         x, ab, k = s[:, :n_x], s[:, n_x:n_x + 2 * p], s[:, -1]
-        off = o[:, observation.index(p, "power_on")] < 0.5
+        off = o[:, self._power] < 0.5
         ab[off] = 0.0
         k[off] = 0.0
-        omega = o[:, observation.index(p, "spin")] * SPIN_REFERENCE_HZ * 2.0 * np.pi
+        omega = o[:, self._spin] * SPIN_REFERENCE_HZ * 2.0 * np.pi
         theta = omega * k * self.sample_time
         c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
         y = o[:, :p] * self.sensor_scale

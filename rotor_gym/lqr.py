@@ -240,6 +240,7 @@ class LqrPolicy:
         self._m = design.controller_matrices()
         self.max_current = np.broadcast_to(np.asarray(max_current, dtype=float), self._m["u0"].shape).copy()
         self.sensor_scale = sensor_scale
+        self._power = observation.index(self._m["b_y"].shape[1], "power_on")
 
     @classmethod
     def for_env(cls, env: Any) -> "LqrPolicy":
@@ -263,7 +264,7 @@ class LqrPolicy:
         single = o.ndim == 1
         o = np.atleast_2d(o)
         p = self._m["b_y"].shape[1]
-        power = observation.index(p, "power_on")
+        power = self._power
         need = p if self.sensor_scale is None else power + 1
         if o.ndim != 2 or o.shape[1] < need or (self.sensor_scale is None and o.shape[1] != p) or not np.isfinite(o).all():
             raise ValueError(f"obs: expected finite observations with {need} entries, shape ({need},) or (n_envs, {need}), got {np.shape(obs)}")

@@ -10,8 +10,12 @@ def _observation_rows() -> str:
     rows = [("Index", "Observation", "Unit", "Normalised by"), ("-" * 7, "-" * 11, "-" * 4, "-" * 13)]
     for b in layout(6, 1, True):
         last = b["start"] + b["len"] - 1
-        index = (f"{b['start']}-{last}" if b["len"] > 1 else str(b["start"])) if not b["name"].startswith("state") else (
-            "21-..." if b["name"] == "state_q" else "...")
+        if b["name"] == "state_q":     # n generalised coordinates: the length depends on the model
+            index = f"{b['start']}-..."
+        elif b["name"] == "state_v":
+            index = "..."
+        else:
+            index = f"{b['start']}-{last}" if b["len"] > 1 else str(b["start"])
         rows.append((index, b["description"], b["unit"], b["normalised_by"]))
     return "\n".join(f"    | {a} | {o} | {u} | {n} |" for a, o, u, n in rows)
 

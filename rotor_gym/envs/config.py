@@ -21,8 +21,6 @@ from rotor_gym.lqr import LqrDesign, LqrWeights, design_lqr
 from rotor_gym.rotor import Rotor
 
 Task = Literal["levitate", "drop"]
-ActionMode = Literal["direct", "residual"]
-FaultMode = Literal["power_loss", "controller_trip"]
 
 #: Constructor arguments that are Python objects, not core options.
 PYTHON_ARGS: dict[str, Any] = {"rotor": "paper", "lqr_weights": None}

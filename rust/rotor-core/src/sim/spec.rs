@@ -163,9 +163,6 @@ impl SimSpec {
 
     /// The core options for `rotor`, every value checked.
     pub fn options(&self, rotor: &Rotor) -> Result<SimOptions, RotorError> {
-        if !self.speed_hz.is_finite() {
-            return Err(invalid("speed_hz", "a finite spin speed in Hz", self.speed_hz));
-        }
         let model = match self.model {
             ModelName::Reduced => {
                 let ModelKind::Reduced { modes, substeps } = ModelKind::REDUCED else { unreachable!() };
