@@ -27,7 +27,8 @@ from rotor_gym.envs.config import attach_batch, check_actions, env_args, env_see
 from rotor_gym.envs.render import HumanWindow, OrbitRenderer, render_fps, render_modes_here
 from rotor_gym.registration import ENV_IDS
 
-_TASKS = {"RotorDrop-v0": ("drop", "rotor_gym.envs.drop"), "RotorLevitate-v0": ("levitate", "rotor_gym.envs.levitate")}
+_TASKS = {"RotorDrop-v0": ("drop", "rotor_gym.envs.drop"), "RotorDrop-v1": ("drop", "rotor_gym.envs.drop"),
+          "RotorLevitate-v0": ("levitate", "rotor_gym.envs.levitate")}
 #: Info keys copied into every step's per-env dicts (the rest only at episode ends).
 _STEP_KEYS = ("is_success", "levitated", "power_on", "diverged")
 
@@ -56,6 +57,8 @@ class RotorVecEnv(VecEnv):
         task, module = _TASKS[env_id]
         if max_episode_steps is None:
             max_episode_steps = gymnasium.spec(env_id).max_episode_steps
+        # The registered version's arguments (e.g. RotorDrop-v1's integrator), then the caller's.
+        kwargs = {**gymnasium.spec(env_id).kwargs, **kwargs}
         self.env_id, self.max_episode_steps, self._kwargs = env_id, max_episode_steps, dict(kwargs)
         self.spec = gymnasium.spec(env_id)   # (VecMonitor writes its id into monitor files)
         args = env_args(task, kwargs, "RotorVecEnv")

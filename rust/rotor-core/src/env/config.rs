@@ -13,6 +13,7 @@ use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
 use crate::model::{Rotor, Unbalance};
 use crate::sim::{ModelKind, SimOptions};
+use crate::sim::options::Integrator;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -248,6 +249,10 @@ pub struct EnvConfig {
     /// Control periods clear of the TDBs use the exact period map (docs/performance.md;
     /// `crate::sim::free_flight`); false: HHT substeps always.
     pub exact_free_flight: bool,
+    /// Integrator of the periods in or near contact: "hht" (HHT-α substeps, RotorDrop-v0) or
+    /// "modal" (exact exponential substeps in modal coordinates with the contact solved on
+    /// the TDB DoFs, RotorDrop-v1; docs/performance.md).
+    pub integrator: Integrator,
 }
 
 impl Default for EnvConfig {
@@ -269,6 +274,7 @@ impl Default for EnvConfig {
             reward_weights: RewardWeights::default(),
             modes: 32,
             exact_free_flight: true,
+            integrator: Integrator::Hht,
         }
     }
 }
@@ -419,6 +425,7 @@ impl EnvConfig {
             model: ModelKind::Reduced { modes: self.modes, substeps: self.substeps() },
             sensor_noise: self.sensor_noise_m,
             free_flight: self.exact_free_flight,
+            integrator: self.integrator,
             unbalance: rotor.unbalance.map(|u| Unbalance { magnitude: 0.0, ..u }),
             ..SimOptions::for_rotor(rotor)
         }

@@ -117,7 +117,10 @@ pub fn friction_coefficient(p: &Tdb, sliding_velocity: f64) -> f64 {
     let v_s = v_g * STRIBECK_VELOCITY_RATIO;
     let (mu_s, mu_d) = (p.friction_static, p.friction_dynamic);
     let u = v / v_s;
-    (mu_d + (mu_s - mu_d) * (-u * u).exp()) * (v / v_t).tanh()
+    // exp(−u²) is exactly 0 in f64 beyond u² ≈ 745; skipping it there saves libm's slow
+    // underflow path without changing a bit.
+    let stribeck = if u * u > 750.0 { 0.0 } else { (-u * u).exp() };
+    (mu_d + (mu_s - mu_d) * stribeck) * (v / v_t).tanh()
 }
 
 /// Force of the TDB `p` on the rotor (see the module docs for the law and its sources).

@@ -8,7 +8,7 @@ mod balance;
 mod banded;
 mod campbell;
 mod damped;
-mod eigen;
+pub(crate) mod eigen;
 mod krylov;
 mod schur;
 mod shift_invert;

@@ -26,6 +26,22 @@ impl ModelKind {
     pub const REDUCED: ModelKind = ModelKind::Reduced { modes: 32, substeps: 10 };
 }
 
+/// Integrator of the reduced model's control periods that the free-flight map does not take
+/// (contact, or the map off).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// HHT-α substeps on the whole reduced state, contact Newton on the local DoFs
+    /// ([`super::hht`]).
+    #[default]
+    Hht,
+    /// Exact exponential steps in modal coordinates with the contact force held first-order
+    /// over each substep and solved on the TDB DoFs ([`super::modal_step`]); periods it cannot
+    /// take (amplifiers, bias-flux AMBs, rolling TDBs, a varying speed, an ill-conditioned
+    /// eigenbasis, a failed contact iteration) fall back to HHT.
+    Modal,
+}
+
 /// Options of a [`super::Simulation`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimOptions {
@@ -75,6 +91,8 @@ pub struct SimOptions {
     /// [`crate::model::Amplifier::default_inductance`]. `None` (default): the rotor file's
     /// amplifiers, if any (ideal currents otherwise).
     pub amplifier: Option<AmplifierSettings>,
+    /// Integrator of the reduced model's non-free-flight periods. Default [`Integrator::Hht`].
+    pub integrator: Integrator,
 }
 
 impl Default for SimOptions {
@@ -96,6 +114,7 @@ impl Default for SimOptions {
             speed_quantum: 0.1,
             rolling_tdbs: false,
             amplifier: None,
+            integrator: Integrator::Hht,
         }
     }
 }

@@ -4,7 +4,7 @@
 //! [`SimOptions`] for a rotor (the one place these units are converted) and checks every
 //! value; errors name the argument.
 
-use super::options::{ModelKind, SimOptions};
+use super::options::{Integrator, ModelKind, SimOptions};
 use crate::error::RotorError;
 use crate::forces::amb::AmbForceModel;
 use crate::forces::loads::STANDARD_GRAVITY;
@@ -71,6 +71,11 @@ pub struct SimSpec {
     /// TDBs with their exact discretisation (docs/performance.md); contact periods always use
     /// HHT substeps.
     pub free_flight: bool,
+    /// Reduced model, periods in or near contact: "hht" (HHT-α substeps on the whole state) or
+    /// "modal" (exact exponential substeps in modal coordinates, the contact force held
+    /// first-order and solved on the TDB DoFs; docs/performance.md). "modal" falls back to HHT
+    /// with amplifiers, bias-flux AMBs, rolling TDBs or a free spin speed.
+    pub integrator: Integrator,
     /// True: spin speed as a state, I_p dΩ/dt = Σ R F_t + T_drive − c_w Ω|Ω| (the rotor
     /// file's [spin] table or its defaults); false: constant speed; None: the rotor file's
     /// [spin] (if any).
@@ -127,6 +132,7 @@ impl Default for SimSpec {
             phase_deg: 0.0,
             gravity: STANDARD_GRAVITY,
             free_flight: true,
+            integrator: Integrator::Hht,
             spin_down: None,
             spin_drive: None,
             drive_torque: None,
@@ -202,6 +208,7 @@ impl SimSpec {
             gravity: self.gravity,
             unbalance,
             free_flight: self.free_flight,
+            integrator: self.integrator,
             ..SimOptions::default()
         };
         self.apply_effects(&mut o, rotor)?;

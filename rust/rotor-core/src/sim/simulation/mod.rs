@@ -14,6 +14,8 @@ mod state;
 mod stepping;
 
 use crate::sim::free_flight::{FreeFlight, FreeFlightMaps, FreeFlightModel};
+use crate::sim::modal_step::{ContactWork, ModalModel, ModalStepper};
+use crate::sim::options::Integrator;
 use crate::sim::shared_cache::SharedCache;
 use crate::sim::hht::{Hht, HhtState, LocalForces};
 use crate::sim::options::{ModelKind, SimOptions};
@@ -61,6 +63,35 @@ pub struct Simulation {
     amp_saved: Vec<AmplifierState>,
     /// (Ω, Ω of D) bits of the free-flight map in use.
     free_flight_key: (u64, u64),
+    /// Modal contact integrator in use and its buffers (`integrator = "modal"`).
+    modal: Option<Box<ModalUse>>,
+    /// Key of a modal map that could not be built (not retried).
+    modal_failed: Option<ModalKey>,
+}
+
+/// (Ω, Ω of D, fault index, h) bits of a modal contact map.
+pub(super) type ModalKey = (u64, u64, u64, u64);
+
+/// A simulation's use of a [`ModalStepper`]: the shared map plus its own buffers.
+#[derive(Debug, Clone)]
+pub(super) struct ModalUse {
+    pub(super) key: ModalKey,
+    pub(super) map: Arc<ModalStepper>,
+    pub(super) zeta: DVector<f64>,
+    pub(super) y: DVector<f64>,
+    pub(super) const_input: DVector<f64>,
+    pub(super) f_start: DVector<f64>,
+    pub(super) x: DVector<f64>,
+    pub(super) x_work: DVector<f64>,
+    pub(super) contact: ContactWork,
+}
+
+impl ModalUse {
+    /// Own buffers plus this holder's share of the map.
+    fn heap_bytes(&self) -> usize {
+        let vectors = self.zeta.len() + self.y.len() + self.const_input.len() + self.f_start.len() + self.x.len() + self.x_work.len();
+        vectors * std::mem::size_of::<f64>() + self.contact.heap_bytes() + self.map.heap_bytes(Arc::strong_count(&self.map))
+    }
 }
 
 /// Deepest step level of the adaptive full model: T_c / 2^20 ≈ 0.1 ns at 10 kHz.
@@ -213,7 +244,9 @@ impl Simulation {
             spin: options.spin,
             amp_saved: if has_amplifier { vec![AmplifierState::default(); n_channels] } else { Vec::new() },
             free_flight_key: (0, 0),
-            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), spin: spin_model, amplifiers }),
+            modal: None,
+            modal_failed: None,
+            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(), spin: spin_model, amplifiers }),
             options,
         };
         sim.set_state(DVector::zeros(n), DVector::zeros(n));
@@ -283,6 +316,7 @@ impl Simulation {
         let own_vectors = s.q.len() + s.v.len() + s.a.len() + s.q.len() + s.nonlinear_forces.len()
             + self.f_local.len() + self.tdb_u.len() + self.tdb_w.len() + self.run.currents.len();
         let own = own_vectors * f + self.hht.own_heap_bytes() + self.free_flight.as_ref().map_or(0, |m| m.heap_bytes())
+            + self.modal.as_ref().map_or(0, |m| m.heap_bytes())
             + self.run.stats.len() * std::mem::size_of::<TdbStats>() + self.last_forces.len() * std::mem::size_of::<TdbForce>();
         let st = &self.shared.structure;
         let structure = st.mass.len() + st.stiffness.len() + st.base_damping.len() + st.gyroscopic.len() + st.gravity.len()

@@ -18,6 +18,8 @@ pub(super) struct SharedModel {
     pub(super) damping: SharedCache<u64, DMatrix<f64>>,
     /// Free-flight period maps per (Ω, Ω of D, control period) bits.
     pub(super) free_flight: SharedCache<(u64, u64, u64), FreeFlightMaps>,
+    /// Modal contact maps per [`ModalKey`].
+    pub(super) modal: SharedCache<ModalKey, ModalStepper>,
     /// Spin dynamics, if the speed is a state.
     pub(super) spin: Option<SpinModel>,
     /// Amplifier of each current channel `[AMB₀ x, AMB₀ y, …]` (None: ideal currents).

@@ -160,11 +160,14 @@ impl Simulation {
         let model = self.options.model;
         let result = match model {
             ModelKind::Reduced { .. } if self.free_period() => Ok(()),
-            ModelKind::Reduced { substeps, .. } => {
-                let h = self.options.control_period / substeps as f64;
-                let t0 = self.run.time;
-                (1..=substeps).try_for_each(|k| self.substep(h, t0 + k as f64 * h))
-            }
+            ModelKind::Reduced { substeps, .. } => match self.modal_period(substeps) {
+                Some(result) => result,
+                None => {
+                    let h = self.options.control_period / substeps as f64;
+                    let t0 = self.run.time;
+                    (1..=substeps).try_for_each(|k| self.substep(h, t0 + k as f64 * h))
+                }
+            },
             ModelKind::Full { tolerance } => self.adaptive_period(tolerance),
         };
         if let Err(e) = result {
@@ -245,6 +248,142 @@ impl Simulation {
             clearance: shared.rotor.tdbs.iter().map(|t| t.clearance).collect(),
         };
         FreeFlightMaps::new(&model, self.spin, self.options.control_period)
+    }
+
+    /// Integrates this control period with the modal contact map ([`crate::sim::modal_step`],
+    /// `integrator = "modal"`) where it applies: reduced model, linear AMBs, ideal currents,
+    /// sleeve TDBs, a held speed. `None` (state unchanged) where it does not, where the map
+    /// cannot be built, or where a contact iteration failed: the caller's HHT substeps then
+    /// take the period (with their bisection).
+    pub(super) fn modal_period(&mut self, substeps: usize) -> Option<Result<(), RotorError>> {
+        if self.options.integrator != Integrator::Modal || self.options.amb_model != AmbForceModel::Linear
+            || !self.run.coil.is_empty() || !self.spin_held() || self.has_rolling()
+        {
+            return None;
+        }
+        let h = self.options.control_period / substeps as f64;
+        self.ensure_modal(h)?;
+        let saved = self.run.clone();
+        match self.modal_substeps(h, substeps) {
+            Ok(true) => Some(Ok(())),
+            Ok(false) => {
+                self.run = saved;
+                self.refresh_tdb_forces();
+                None
+            }
+            Err(e) => Some(Err(e)),
+        }
+    }
+
+    /// Looks up (or builds) the modal map at the current speed, fault mode and step h.
+    fn ensure_modal(&mut self, h: f64) -> Option<()> {
+        let key: ModalKey = (self.spin.to_bits(), self.matrix_spin().to_bits(), fault_index(self.run.fault) as u64, h.to_bits());
+        if self.modal.as_ref().is_some_and(|m| m.key == key) {
+            return Some(());
+        }
+        if self.modal_failed == Some(key) {
+            return None;
+        }
+        let Some(map) = self.shared.modal.get_or_try_build(key, || self.build_modal(h)) else {
+            self.modal_failed = Some(key);
+            self.modal = None;
+            return None;
+        };
+        let (dim, n_c) = (2 * self.shared.structure.n(), map.n_contact());
+        let z = DVector::zeros;
+        self.modal = Some(Box::new(ModalUse {
+            key, map, zeta: z(dim), y: z(2 * n_c), const_input: z(dim), f_start: z(n_c), x: z(dim), x_work: z(dim), contact: ContactWork::new(n_c),
+        }));
+        Some(())
+    }
+
+    fn build_modal(&self, h: f64) -> Option<ModalStepper> {
+        let shared = &*self.shared;
+        let (st, layout, rotor) = (&shared.structure, &shared.local, &shared.rotor);
+        let n_tdb = 2 * rotor.tdbs.len();
+        // The held currents act through k_i only while powered (see write_external_local).
+        let amb_force_rows = if self.run.fault == FaultMode::None {
+            DMatrix::from_fn(self.run.currents.len(), st.n(), |k, j| st.local[(layout.amb + k, j)] * rotor.ambs[k / 2].current_stiffness)
+        } else {
+            DMatrix::zeros(0, st.n())
+        };
+        let omega = 2.0 * std::f64::consts::PI * crate::sim::modal_step::SHIFT_HZ;
+        let model = ModalModel {
+            mass: &st.mass,
+            damping: self.hht.damping(),
+            stiffness: &shared.stiffness[fault_index(self.run.fault)],
+            gravity: &st.gravity,
+            contact_rows: st.local.rows(layout.tdb, n_tdb).into_owned(),
+            amb_force_rows,
+            unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
+            shift: rotor.total_mass() * omega * omega / rotor.tdbs.len().max(1) as f64,
+            spin: self.spin,
+        };
+        ModalStepper::new(&model, h).ok().flatten()
+    }
+
+    /// The unbalance force phasor m e Ω² e^{iθ(t)} (0 without unbalance), t ≥ the current time.
+    fn unbalance_phasor(&self, t: f64) -> nalgebra::Complex<f64> {
+        match (self.run.unbalance, self.shared.local.unbalance) {
+            (Some(u), Some(_)) => {
+                let a = u.magnitude * self.spin * self.spin;
+                let angle = self.unbalance_angle(&u, t).0;
+                nalgebra::Complex::new(a * angle.cos(), a * angle.sin())
+            }
+            _ => nalgebra::Complex::new(0.0, 0.0),
+        }
+    }
+
+    /// The substeps of [`Simulation::modal_period`]; Ok(false) if a contact iteration failed
+    /// (the state is then partly advanced: the caller restores it).
+    fn modal_substeps(&mut self, h: f64, substeps: usize) -> Result<bool, RotorError> {
+        let mut mu = self.modal.take().expect("ensure_modal succeeded");
+        let result = self.modal_substeps_with(&mut mu, h, substeps);
+        self.modal = Some(mu);
+        let ok = result?;
+        if ok {
+            let n = self.shared.structure.n();
+            let mu = self.modal.as_deref_mut().expect("just put back");
+            let (q, v) = (mu.x.rows(0, n).into_owned(), mu.x.rows(n, n).into_owned());
+            self.set_state(q, v);
+        }
+        Ok(ok)
+    }
+
+    fn modal_substeps_with(&mut self, mu: &mut ModalUse, h: f64, substeps: usize) -> Result<bool, RotorError> {
+        let n_c = mu.map.n_contact();
+        let t0 = self.run.time;
+        mu.map.to_modal(&self.run.state.q, &self.run.state.v, self.unbalance_phasor(t0), &mut mu.zeta);
+        mu.map.const_input(&self.run.currents, &mut mu.const_input);
+        // F̃ at the start: the contact law's forces at the state, plus s u.
+        self.read_tdb_state();
+        for (i, f) in self.last_forces.iter().enumerate() {
+            mu.f_start[2 * i] = f.fx;
+            mu.f_start[2 * i + 1] = f.fy;
+        }
+        mu.f_start.axpy(mu.map.shift(), &self.tdb_u, 1.0);
+        let mut in_contact = self.last_forces.iter().any(|f| f.fx != 0.0 || f.fy != 0.0);
+        let (tol, max_it) = (self.options.hht.newton_tolerance, self.options.hht.max_newton_iterations);
+        for k in 1..=substeps {
+            let t = t0 + k as f64 * h;
+            mu.map.predict(&mut mu.zeta, &mu.const_input, &mu.f_start);
+            mu.map.outputs(&mu.zeta, self.unbalance_phasor(t), &mut mu.y);
+            let forces = forces_of(&self.shared.rotor, &self.options, self.run.fault, &self.run.currents, self.spin, &self.run.race, h);
+            let guess = in_contact.then_some(&mu.f_start);
+            let Some(iterations) = mu.map.end_force(&mu.y, guess, &forces, tol, max_it, &mut mu.contact) else {
+                return Ok(false);
+            };
+            in_contact = iterations > 0;
+            mu.map.correct(&mut mu.zeta, &mut mu.y, &mu.contact.f);
+            mu.f_start.copy_from(&mu.contact.f);
+            self.run.time = t;
+            self.run.steps += 1;
+            self.tdb_u.copy_from(&mu.y.rows(0, n_c));
+            self.tdb_w.copy_from(&mu.y.rows(n_c, n_c));
+            self.finish_step(h)?;
+        }
+        mu.map.from_modal(&mu.zeta, self.unbalance_phasor(self.run.time), &mut mu.x, &mut mu.x_work);
+        Ok(true)
     }
 
     /// One step to `t_end` of length h; updates statistics and checks divergence. If the
@@ -328,7 +467,14 @@ impl Simulation {
     /// After an accepted step of length h: TDB forces (and race speeds) at the new state,
     /// statistics, dissipated energy, spin update, divergence check.
     pub(super) fn after_step(&mut self, h: f64) -> Result<(), RotorError> {
-        self.refresh_tdb_forces_after(h);
+        self.read_tdb_state();
+        self.finish_step(h)
+    }
+
+    /// [`Simulation::after_step`] once `tdb_u`, `tdb_w` hold the TDB displacements and
+    /// velocities at the end of the step.
+    pub(super) fn finish_step(&mut self, h: f64) -> Result<(), RotorError> {
+        self.tdb_forces_now(h);
         if self.shared.spin.is_some() || self.run.race.iter().any(|&w| w != 0.0) || self.has_rolling() {
             let (p_friction, p_drag) = self.dissipation_powers();
             let e = &mut self.run.energy;
@@ -400,6 +546,12 @@ impl Simulation {
     /// [`Simulation::refresh_tdb_forces`] at the end of a step of length h: rolling TDBs also
     /// advance their race speeds (h = 0: at the current race speeds).
     pub(super) fn refresh_tdb_forces_after(&mut self, h: f64) {
+        self.read_tdb_state();
+        self.tdb_forces_now(h);
+    }
+
+    /// `tdb_u`, `tdb_w` from the state.
+    pub(super) fn read_tdb_state(&mut self) {
         let shared = &*self.shared;
         let p = &shared.structure.local;
         let first = shared.local.tdb;
@@ -408,6 +560,11 @@ impl Simulation {
             self.tdb_u[k] = row.tr_dot(&self.run.state.q);
             self.tdb_w[k] = row.tr_dot(&self.run.state.v);
         }
+    }
+
+    /// TDB forces (and race speeds after a step of length h) at `tdb_u`, `tdb_w`.
+    pub(super) fn tdb_forces_now(&mut self, h: f64) {
+        let shared = &*self.shared;
         for (i, t) in shared.rotor.tdbs.iter().enumerate() {
             let (u, w) = (&self.tdb_u, &self.tdb_w);
             self.last_forces[i] = match &t.kind {
