@@ -94,6 +94,9 @@ def add_parser(sub: Any, rotor_help: str, finite_float: Callable[[str], float], 
     p.add_argument("--duration", type=finite_float, default=0.5, help="simulated time after the power loss, s (default 0.5)")
     p.add_argument("--model", choices=["reduced", "full"], default="reduced",
                    help="reduced (Craig-Bampton, fixed substeps; default) or full (full-order FE, adaptive)")
+    p.add_argument("--integrator", choices=["hht", "modal"], default="hht",
+                   help="reduced model, contact periods: hht (HHT-alpha substeps; default) or modal (exact exponential "
+                        "substeps in modal coordinates, contact solved on the TDB DoFs; faster, docs/performance.md)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="DIR", default=None, help="write orbit and force plots into DIR (needs matplotlib)")
     add_effect_flags(p, finite_float)
@@ -114,7 +117,7 @@ def run(args: argparse.Namespace, missing: type[Exception]) -> int:
         cli_checks.check_output_dir(args.plot, "--plot")
     rotor = Rotor.load(args.rotor)
     result = drop(rotor, speed_hz=args.speed_hz, unbalance_gmm=args.unbalance_gmm, phase_deg=args.phase_deg,
-                  duration=args.duration, model=args.model, **effects)
+                  duration=args.duration, model=args.model, integrator=args.integrator, **effects)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     else:

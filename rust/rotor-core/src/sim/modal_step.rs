@@ -12,6 +12,9 @@
 //! the linear part, K̃ = K + s P_cᵀ P_c and F̃(y) = F_c(y) + s u, so that the linear part has no
 //! rigid-body (zero, defective) eigenvalues when the AMBs are off. It changes nothing in the
 //! equations; s is chosen so that the supported rotor's rigid translation is at [`SHIFT_HZ`].
+//! It is used only where K is singular (AMBs unpowered): s u is then held first-order over a
+//! step like the contact force (an O(h²) error, 2e-6 of the motion at h = 10 µs), whereas with
+//! the AMBs powered (s = 0) the motion out of contact is integrated exactly.
 //!
 //! With x = [q; q̇], ẋ = A x + b_c + B_u f_u(t) + B_c F̃(y), y = [u; w] = [P_c q; P_c q̇], and the
 //! real block-diagonal eigen-decomposition A = T Λ T⁻¹ (Λ: 2 × 2 blocks [[σ, ω], [−ω, σ]] of the
@@ -364,6 +367,11 @@ impl ContactWork {
         Self { y: v(2 * n_c), f: v(n_c), fc: v(n_c), fp: v(n_c), yp: v(2 * n_c), r: v(n_c), du: v(n_c), jac: DMatrix::zeros(n_c, 2 * n_c), lu: None }
     }
 
+    /// Drops the kept iteration matrix (the next contact step rebuilds it).
+    pub fn forget_iteration_matrix(&mut self) {
+        self.lu = None;
+    }
+
     pub fn heap_bytes(&self) -> usize {
         (self.y.len() + self.f.len() + self.fc.len() + self.fp.len() + self.yp.len() + self.r.len() + self.du.len() + 2 * self.jac.len()) * std::mem::size_of::<f64>()
     }
@@ -404,7 +412,6 @@ impl ModalStepper {
             ws.r.axpy(-self.shift, &ws.y.rows(0, n_c), 1.0);
             if refresh {
                 self.factorise(forces, ws);
-                refresh = false;
             }
             ws.r.neg_mut();
             if !ws.lu.as_ref()?.solve_mut(&mut ws.r) {

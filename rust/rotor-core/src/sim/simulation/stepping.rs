@@ -308,7 +308,7 @@ impl Simulation {
             DMatrix::zeros(0, st.n())
         };
         let omega = 2.0 * std::f64::consts::PI * crate::sim::modal_step::SHIFT_HZ;
-        let model = ModalModel {
+        let mut model = ModalModel {
             mass: &st.mass,
             damping: self.hht.damping(),
             stiffness: &shared.stiffness[fault_index(self.run.fault)],
@@ -316,9 +316,18 @@ impl Simulation {
             contact_rows: st.local.rows(layout.tdb, n_tdb).into_owned(),
             amb_force_rows,
             unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
-            shift: rotor.total_mass() * omega * omega / rotor.tdbs.len().max(1) as f64,
+            shift: 0.0,
             spin: self.spin,
         };
+        // Powered, the AMB stiffness makes K regular and the linear part is integrated exactly
+        // out of contact; without it (or if that basis is ill-conditioned) the shift springs
+        // remove the rigid-body modes, at the price of holding s u first-order too.
+        if self.run.fault == FaultMode::None {
+            if let Some(map) = ModalStepper::new(&model, h).ok().flatten() {
+                return Some(map);
+            }
+        }
+        model.shift = rotor.total_mass() * omega * omega / rotor.tdbs.len().max(1) as f64;
         ModalStepper::new(&model, h).ok().flatten()
     }
 
@@ -353,6 +362,9 @@ impl Simulation {
     fn modal_substeps_with(&mut self, mu: &mut ModalUse, h: f64, substeps: usize) -> Result<bool, RotorError> {
         let n_c = mu.map.n_contact();
         let t0 = self.run.time;
+        // A fresh iteration matrix per period: what a period computes depends only on the state
+        // at its start, so a restored snapshot continues bitwise.
+        mu.contact.forget_iteration_matrix();
         mu.map.to_modal(&self.run.state.q, &self.run.state.v, self.unbalance_phasor(t0), &mut mu.zeta);
         mu.map.const_input(&self.run.currents, &mut mu.const_input);
         // F̃ at the start: the contact law's forces at the state, plus s u.
