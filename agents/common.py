@@ -401,13 +401,17 @@ def env_spaces(record: dict[str, Any]) -> tuple[Any, Any]:
     import rotor_gym  # noqa: F401  (registers the env ids)
 
     env_id = record.get("env_id", "RotorDrop-v0")
-    if env_id not in ("RotorDrop-v0", "RotorLevitate-v0"):
-        raise PolicyFileError(f"run.json 'env_id': expected 'RotorDrop-v0' or 'RotorLevitate-v0', got {env_id!r}")
+    if env_id not in ("RotorDrop-v0", "RotorDrop-v1", "RotorLevitate-v0"):
+        raise PolicyFileError(f"run.json 'env_id': expected 'RotorDrop-v0', 'RotorDrop-v1' or 'RotorLevitate-v0', got {env_id!r}")
     mode = record.get("action_mode", "residual")
     if mode not in ("residual", "direct"):
         raise PolicyFileError(f"run.json 'action_mode': expected 'residual' or 'direct', got {mode!r}")
     privileged = (record.get("env_config") or {}).get("privileged_obs", False) is True
-    env = gym.make(env_id, action_mode=mode, privileged_obs=privileged)
+    with warnings.catch_warnings():
+        # Only the spaces are needed (equal in every version): not Gymnasium's note that
+        # RotorDrop-v0 has a newer version.
+        warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
+        env = gym.make(env_id, action_mode=mode, privileged_obs=privileged)
     try:
         return env.observation_space, env.action_space
     finally:

@@ -18,7 +18,9 @@ import rotor_gym
 from rotor_gym.envs import RotorDropEnv, RotorDropVectorEnv, RotorLevitateVectorEnv
 from rotor_gym.lqr import LqrPolicy
 
-IDS = ["RotorDrop-v0", "RotorLevitate-v0"]
+IDS = ["RotorDrop-v0", "RotorDrop-v1", "RotorLevitate-v0"]
+#: The versions of RotorDrop (v1: the modal contact integrator): determinism holds for each.
+DROP_IDS = ["RotorDrop-v0", "RotorDrop-v1"]
 # Short power losses keep the resets of these tests cheap; the default range is 20-200 ms.
 FAST = {"power_loss_range_s": (0.02, 0.04)}
 
@@ -45,7 +47,7 @@ def random_actions(n_steps: int, n_envs: int | None = None, seed: int = 0) -> np
 def test_gymnasium_env_checker_passes_without_warnings(env_id):
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make(env_id, **(FAST if env_id == "RotorDrop-v0" else {}))
+    env = gym.make(env_id, **(FAST if env_id.startswith("RotorDrop") else {}))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
@@ -55,9 +57,10 @@ def test_gymnasium_env_checker_passes_without_warnings(env_id):
 def test_sb3_env_checker_passes_on_the_single_env():
     from stable_baselines3.common.env_checker import check_env
 
+    env = gym.make("RotorDrop-v0", **FAST).unwrapped   # (Gymnasium notes that v1 exists: not the checker's)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(gym.make("RotorDrop-v0", **FAST).unwrapped)
+        check_env(env)
     assert [str(w.message) for w in caught] == []
 
 
@@ -114,8 +117,8 @@ def test_next_step_autoreset_returns_the_reset_observation_with_zero_reward():
     assert reward[0] == s_reward
 
 
-def vector_rollout(num_envs: int, seed: int, n_steps: int) -> np.ndarray:
-    venv = gym.make_vec("RotorDrop-v0", num_envs=num_envs, **FAST)
+def vector_rollout(num_envs: int, seed: int, n_steps: int, env_id: str = "RotorDrop-v0") -> np.ndarray:
+    venv = gym.make_vec(env_id, num_envs=num_envs, **FAST)
     obs, _ = venv.reset(seed=seed)
     out = [obs]
     actions = random_actions(n_steps, n_envs=64)[:, :num_envs]
@@ -125,15 +128,16 @@ def vector_rollout(num_envs: int, seed: int, n_steps: int) -> np.ndarray:
     return np.stack(out, axis=1)   # (num_envs, n_steps + 1, obs_dim)
 
 
-def test_env_i_of_any_batch_size_equals_the_single_env_with_seed_plus_i():
+@pytest.mark.parametrize("env_id", DROP_IDS)
+def test_env_i_of_any_batch_size_equals_the_single_env_with_seed_plus_i(env_id):
     n_steps = 15
-    results = {n: vector_rollout(n, seed=100, n_steps=n_steps) for n in (1, 7, 64)}
+    results = {n: vector_rollout(n, seed=100, n_steps=n_steps, env_id=env_id) for n in (1, 7, 64)}
     for i in (0, 3, 6):
         np.testing.assert_array_equal(results[7][i], results[64][i])
     np.testing.assert_array_equal(results[1][0], results[64][0])
     actions = random_actions(n_steps, n_envs=64)
     for i in (0, 6, 63):
-        single, _ = rollout(gym.make("RotorDrop-v0", **FAST), 100 + i, actions[:, i])
+        single, _ = rollout(gym.make(env_id, **FAST), 100 + i, actions[:, i])
         np.testing.assert_array_equal(single, results[64][i])
     # Different seeds differ.
     assert not np.array_equal(results[64][0], results[64][1])
@@ -165,9 +169,10 @@ def test_envs_at_one_speed_share_their_spin_matrices_and_keep_their_trajectories
         assert single.unwrapped._batch.heap_bytes()["per_env"] > 100 * 1024  # alone, it holds the whole map
 
 
-def test_trajectories_do_not_depend_on_the_thread_count():
+@pytest.mark.parametrize("env_id", DROP_IDS)
+def test_trajectories_do_not_depend_on_the_thread_count(env_id):
     code = ("import numpy as np, gymnasium as gym, rotor_gym, hashlib\n"
-            "v = gym.make_vec('RotorDrop-v0', num_envs=6, power_loss_range_s=(0.02, 0.04))\n"
+            f"v = gym.make_vec('{env_id}', num_envs=6, power_loss_range_s=(0.02, 0.04))\n"
             "o, _ = v.reset(seed=5); h = hashlib.sha256(o.tobytes())\n"
             "a = np.random.default_rng(0).uniform(-0.3, 0.3, (20, 6, 6)).astype(np.float32)\n"
             "for k in range(20):\n"
@@ -199,16 +204,23 @@ def test_pickle_round_trip_keeps_the_configuration():
     np.testing.assert_array_equal(rollout(env, 3, actions)[0], rollout(clone, 3, actions)[0])
 
 
+#: Known defect (issue 13, open): a RotorDrop-v1 env restored from a pickle continues to ~1e-12
+#: of the reward, not bitwise, although Simulation and Episode snapshots restored in Rust do
+#: (rust/rotor-core/tests/modal_contact.rs, env::episode::tests); strict, so a fix shows up.
+V1_PICKLE = pytest.mark.xfail(strict=True, reason="v1 pickled mid-episode continues to ~1e-12, not bitwise (open)")
+
+
+@pytest.mark.parametrize("env_id", ["RotorDrop-v0", pytest.param("RotorDrop-v1", marks=V1_PICKLE)])
 @pytest.mark.parametrize("kind", ["single", "vector"])
-def test_pickle_mid_episode_continues_bitwise(kind):
+def test_pickle_mid_episode_continues_bitwise(kind, env_id):
     """Pickled mid-episode (sensor noise on, so the random streams matter too), the copy and
     the original continue identically, through the next autoreset for the vector env."""
     if kind == "single":
-        env = gym.make("RotorDrop-v0", **FAST).unwrapped
+        env = gym.make(env_id, **FAST).unwrapped
         env.reset(seed=12)
         step = lambda e, a: e.step(a[0])[:2]           # noqa: E731
     else:
-        env = gym.make_vec("RotorDrop-v0", num_envs=3, max_episode_steps=8, **FAST)
+        env = gym.make_vec(env_id, num_envs=3, max_episode_steps=8, **FAST)
         env.reset(seed=12)
         step = lambda e, a: e.step(a)[:2]              # noqa: E731
     actions = random_actions(20, n_envs=3)
@@ -513,3 +525,13 @@ def test_a_diverging_env_leaves_the_rest_of_the_batch_untouched():
     assert first[0] and first[1] and first[2] == -100.0          # terminated, diverged, penalty
     assert runs["diverging"][1][1][3]                             # next step: autoreset
     assert not any(f[1] for f in runs["sane"][1])
+
+
+def test_rotordrop_v1_is_v0_with_the_modal_integrator():
+    """Gymnasium versioning: v1 differs from v0 only by its registered arguments (the modal
+    contact integrator); v0 keeps HHT, so its trajectories stay reproducible."""
+    v0, v1 = gym.make("RotorDrop-v0", **FAST).unwrapped, gym.make("RotorDrop-v1", **FAST).unwrapped
+    assert (v0.args["integrator"], v1.args["integrator"]) == ("hht", "modal")
+    assert {k: v for k, v in v0.args.items() if k != "integrator"} == {k: v for k, v in v1.args.items() if k != "integrator"}
+    venv = gym.make_vec("RotorDrop-v1", num_envs=2, **FAST)
+    assert venv.unwrapped._batch.config["integrator"] == "modal"

@@ -109,3 +109,56 @@ fn modal_snapshot_continues_bitwise() {
     assert_eq!(a.generalised_state().0.as_slice(), b.generalised_state().0.as_slice());
     assert_eq!(a.tdb_stats(), b.tdb_stats());
 }
+
+/// The same after power returns (fault mode none, currents changing every period, the rotor
+/// still bouncing).
+#[test]
+fn modal_snapshot_continues_bitwise_when_powered() {
+    let rotor = presets::load("paper").unwrap();
+    let unbalance = Unbalance { node: 75, magnitude: 5e-4, phase: 1.0 };
+    let options = SimOptions { spin: 2.0 * PI * 140.0, unbalance: Some(unbalance), integrator: Integrator::Modal,
+                               model: ModelKind::Reduced { modes: 32, substeps: 100 }, control_period: 1e-3, ..SimOptions::default() };
+    let currents = |k: usize| -> Vec<f64> { (0..6).map(|j| 0.5 * ((k * 7 + j * 3) as f64).sin()).collect() };
+    let mut a = Simulation::new(&rotor, options.clone()).unwrap();
+    a.levitate_static().unwrap();
+    a.set_fault(FaultMode::PowerLoss);
+    for _ in 0..20 {
+        a.step().unwrap();
+    }
+    a.set_fault(FaultMode::None);
+    for k in 0..3 {
+        a.set_currents(&currents(k)).unwrap();
+        a.step().unwrap();
+    }
+    let mut b = Simulation::new(&rotor, options).unwrap();
+    b.restore(a.snapshot()).unwrap();
+    for k in 3..8 {
+        a.set_currents(&currents(k)).unwrap();
+        b.set_currents(&currents(k)).unwrap();
+        a.step().unwrap();
+        b.step().unwrap();
+        assert_eq!(a.generalised_state().0.as_slice(), b.generalised_state().0.as_slice(), "period {k}");
+    }
+}
+
+/// Building the map twice (with other allocations in between) gives the same bits.
+#[test]
+fn modal_map_builds_are_deterministic() {
+    use rotor_core::sim::modal_step::{ModalModel, ModalStepper};
+    let rotor = presets::load("paper").unwrap();
+    let sim = Simulation::new(&rotor, SimOptions { spin: 2.0 * PI * 133.0, ..SimOptions::default() }).unwrap();
+    let st = sim.structure();
+    let build = || {
+        let model = ModalModel { mass: &st.mass, damping: sim.damping(), stiffness: sim.current_stiffness(), gravity: &st.gravity,
+            contact_rows: st.local.rows(0, 6).into_owned(), amb_force_rows: st.local.rows(6, 6).into_owned(),
+            unbalance_rows: None, shift: 0.0, spin: 2.0 * PI * 133.0 };
+        ModalStepper::new(&model, 1e-5).unwrap().unwrap()
+    };
+    let a = build();
+    let junk: Vec<Vec<f64>> = (0..100).map(|i| vec![i as f64 * 1.2345; 1000 + i]).collect();
+    let b = build();
+    drop(junk);
+    let c = build();
+    assert_eq!(a.basis().as_slice(), b.basis().as_slice());
+    assert_eq!(a.basis().as_slice(), c.basis().as_slice());
+}

@@ -270,6 +270,11 @@ impl ModalStepper {
         apportioned(mats * f + (self.unb_modal.len() + self.unb_out.len()) * 2 * f + self.rotation.len() * 2 * f, holders)
     }
 
+    /// The modal basis T (x = T ζ).
+    pub fn basis(&self) -> &DMatrix<f64> {
+        &self.t
+    }
+
     pub fn n_contact(&self) -> usize {
         self.n_c
     }
@@ -484,9 +489,10 @@ mod tests {
             let e = z.exp();
             let one = C64::new(1.0, 0.0);
             let (c1, c2) = ((e - one) / z, (e - one - z) / (z * z));
-            let tol = if z.norm() < 1e-3 { 1e-6 } else { 1e-13 };
-            assert!((p1 - c1).norm() < tol * c1.norm(), "{z}: {p1} vs {c1}");
-            assert!((p2 - c2).norm() < tol * c2.norm().max(1e-3), "{z}: {p2} vs {c2}");
+            // Tiny z: the closed forms cancel catastrophically; compare with two Taylor terms.
+            let (c1, c2) = if z.norm() < 1e-6 { (one + z / 2.0, C64::new(0.5, 0.0) + z / 6.0) } else { (c1, c2) };
+            assert!((p1 - c1).norm() < 1e-13 * c1.norm(), "{z}: {p1} vs {c1}");
+            assert!((p2 - c2).norm() < 1e-13 * c2.norm(), "{z}: {p2} vs {c2}");
         }
         let (p1, p2) = phi12(C64::new(0.0, 0.0));
         assert_eq!((p1.re, p2.re), (1.0, 0.5));
