@@ -204,13 +204,7 @@ def test_pickle_round_trip_keeps_the_configuration():
     np.testing.assert_array_equal(rollout(env, 3, actions)[0], rollout(clone, 3, actions)[0])
 
 
-#: Known defect (issue 13, open): a RotorDrop-v1 env restored from a pickle continues to ~1e-12
-#: of the reward, not bitwise, although Simulation and Episode snapshots restored in Rust do
-#: (rust/rotor-core/tests/modal_contact.rs, env::episode::tests); strict, so a fix shows up.
-V1_PICKLE = pytest.mark.xfail(strict=True, reason="v1 pickled mid-episode continues to ~1e-12, not bitwise (open)")
-
-
-@pytest.mark.parametrize("env_id", ["RotorDrop-v0", pytest.param("RotorDrop-v1", marks=V1_PICKLE)])
+@pytest.mark.parametrize("env_id", DROP_IDS)
 @pytest.mark.parametrize("kind", ["single", "vector"])
 def test_pickle_mid_episode_continues_bitwise(kind, env_id):
     """Pickled mid-episode (sensor noise on, so the random streams matter too), the copy and

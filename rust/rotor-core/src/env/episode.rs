@@ -576,29 +576,31 @@ mod tests {
         ep.reset(Some(3), &ResetOptions::default()).unwrap();
     }
 
-    /// Mid-episode snapshots continue bitwise with the modal integrator (RotorDrop-v1), also
-    /// restored into the episode itself.
+    /// Mid-episode snapshots (through JSON, as pickling does) continue bitwise with the modal
+    /// integrator (RotorDrop-v1), restored into a new episode and into the episode itself.
     #[test]
     fn modal_episode_snapshot_continues_bitwise() {
-        let c = EnvConfig { integrator: crate::sim::options::Integrator::Modal, ..EnvConfig::default() };
-        let mut a = episode(c.clone());
-        reset(&mut a);
         let action = |k: usize| -> Vec<f64> { (0..6).map(|j| 0.3 * ((k * 5 + j) as f64).sin()).collect() };
-        for k in 0..3 {
-            a.step(&action(k));
-        }
-        let mut b = episode(c);
-        let json = serde_json::to_string(&a.snapshot()).unwrap();
-        b.restore(serde_json::from_str(&json).unwrap()).unwrap();
-        let mut a2 = a.clone();
-        a2.restore(a.snapshot()).unwrap();
-        for k in 3..8 {
-            a.step(&action(k));
-            b.step(&action(k));
-            a2.step(&action(k));
-            assert_eq!(a.obs(), b.obs(), "step {k}: restored into a new episode");
-            assert_eq!(a.record().reward.to_bits(), a2.record().reward.to_bits(), "step {k}: restored into itself");
-            assert_eq!(a.record().reward.to_bits(), b.record().reward.to_bits(), "step {k}");
+        for seed in [3u64, 12] {
+            let c = EnvConfig { integrator: crate::sim::options::Integrator::Modal, ..EnvConfig::default() };
+            let mut a = episode(c.clone());
+            a.reset(Some(seed), &ResetOptions::default()).unwrap();
+            for k in 0..3 {
+                a.step(&action(k));
+            }
+            let mut b = episode(c);
+            let json = serde_json::to_string(&a.snapshot()).unwrap();
+            b.restore(serde_json::from_str(&json).unwrap()).unwrap();
+            let mut a2 = a.clone();
+            a2.restore(a.snapshot()).unwrap();
+            for k in 3..8 {
+                a.step(&action(k));
+                b.step(&action(k));
+                a2.step(&action(k));
+                assert_eq!(a.obs(), b.obs(), "seed {seed}, step {k}: restored into a new episode");
+                assert_eq!(a.record().reward.to_bits(), b.record().reward.to_bits(), "seed {seed}, step {k}");
+                assert_eq!(a.record().reward.to_bits(), a2.record().reward.to_bits(), "seed {seed}, step {k}: restored into itself");
+            }
         }
     }
 
