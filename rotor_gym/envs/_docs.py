@@ -70,7 +70,8 @@ REWARDS = """
     ``tdb_x_m``/``tdb_y_m`` (rotor centre at each TDB), ``impacts`` (rising crossings of 10 kN per
     TDB since the first observation), ``impacts_after_power``, ``currents_a``, ``levitated``,
     ``levitated_time_s`` (uninterrupted), ``power_on``, ``time_since_power_s``, ``diverged``,
-    ``is_success``, the episode's ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``.
+    ``is_success``, the episode's ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``,
+    ``reset_bank_entry`` (the reset-bank entry the episode started from, -1 for a direct reset).
 """
 
 EPISODE_END = """

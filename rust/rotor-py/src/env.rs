@@ -185,6 +185,7 @@ fn outputs(batch: &Batch) -> Outputs {
         ("unbalance_gmm", F64(per_env(n, |i| p(i).unbalance * 1e6))),
         ("phase_deg", F64(per_env(n, |i| p(i).phase.to_degrees()))),
         ("power_loss_s", F64(per_env(n, |i| p(i).power_loss))),
+        ("reset_bank_entry", I64(per_env(n, |i| p(i).bank_entry.map_or(-1, |e| e as i64)))),
         ("autoreset", Bool(per_env(n, |i| batch.was_reset(i)))),
     ];
     let dim = batch.obs_dim();

@@ -248,6 +248,14 @@ pub struct EnvConfig {
     /// Control periods clear of the TDBs use the exact period map (docs/performance.md;
     /// `crate::sim::free_flight`); false: HHT substeps always.
     pub exact_free_flight: bool,
+    /// Reset bank size N (0: off). With N > 0 a reset without options restores one of N
+    /// starts, drawn uniformly (with replacement) from the env's stream, instead of simulating
+    /// settle and fault; entry i is exactly a direct reset with a fixed seed s_i, built once per
+    /// process and shared by every env of the same configuration (docs/performance.md).
+    pub reset_bank: usize,
+    /// Directory of the reset bank's disk cache (None: memory only); entries are kept in
+    /// `<dir>/<key>/<i>.json`, so a second process starts warm.
+    pub reset_bank_dir: Option<String>,
 }
 
 impl Default for EnvConfig {
@@ -269,6 +277,8 @@ impl Default for EnvConfig {
             reward_weights: RewardWeights::default(),
             modes: 32,
             exact_free_flight: true,
+            reset_bank: 0,
+            reset_bank_dir: None,
         }
     }
 }
@@ -379,6 +389,12 @@ impl EnvConfig {
         }
         if !(1..=MAX_MODES).contains(&self.modes) {
             return Err(RotorError::InvalidArgument { name: "modes", expected: format!("an integer from 1 to {MAX_MODES}"), got: self.modes.to_string() });
+        }
+        if self.reset_bank > super::reset_bank::MAX_ENTRIES {
+            return Err(RotorError::InvalidArgument { name: "reset_bank", expected: format!("an integer from 0 (off) to {}", super::reset_bank::MAX_ENTRIES), got: self.reset_bank.to_string() });
+        }
+        if self.reset_bank_dir.as_deref().is_some_and(|d| d.trim().is_empty()) {
+            return Err(RotorError::InvalidArgument { name: "reset_bank_dir", expected: "None or a directory path".into(), got: "an empty string".into() });
         }
         check_non_negative("settle_time_s", self.settle_time_s, MAX_DURATION_S, "s")?;
         check_non_negative("residual_scale", self.residual_scale, 10.0, "fraction of i_max")?;

@@ -22,9 +22,15 @@
 //! `reset()` without a seed (Gymnasium's semantics). Each reset draws, in this order: speed,
 //! unbalance magnitude, unbalance phase, power-loss duration, sensor-noise seed — always all
 //! five, so overriding one range does not shift the others.
+//!
+//! With `reset_bank = N > 0` ([`super::reset_bank`]) a reset without options instead draws an
+//! entry index i uniform in [0, N) and a sensor-noise seed from that stream, restores entry i
+//! (exactly a fresh episode's direct reset with seed s_i) and reseeds the simulation's noise
+//! generator; options bypass the bank (a direct reset as above).
 
 use super::config::{range_arg, ActionMode, RangeArg, EnvConfig, Range, Scenario, Task};
 use super::observation::{self, ObsInputs};
+use super::reset_bank::ResetBank;
 use super::reward::{reward_terms, RewardTerms};
 use crate::control::LinearController;
 use crate::error::RotorError;
@@ -97,6 +103,9 @@ pub struct EpisodeParams {
     /// Fault duration (s), rounded to whole control periods when applied.
     pub power_loss: f64,
     pub fault: FaultMode,
+    /// The reset-bank entry this episode started from (None: a direct reset).
+    #[serde(default)]
+    pub bank_entry: Option<u64>,
 }
 
 fn uniform(rng: &mut ChaCha8Rng, r: Range) -> f64 {
@@ -160,6 +169,17 @@ pub struct EpisodeSnapshot {
     run: RunState,
 }
 
+/// `snapshot` with its sensor-noise generator replaced by a fresh one seeded with `seed` (as
+/// [`Simulation::restart`] seeds it). The simulation exposes no reseed; its snapshot is serde,
+/// so the generator is swapped in the serialised form.
+fn with_noise_seed(snapshot: SimSnapshot, seed: u64) -> Result<SimSnapshot, RotorError> {
+    let internal = |e: serde_json::Error| RotorError::InvalidArgument { name: "reset_bank", expected: "a simulation snapshot with a sensor-noise generator".into(), got: e.to_string() };
+    let mut v = serde_json::to_value(&snapshot).map_err(internal)?;
+    let slot = v.get_mut("run").and_then(|r| r.get_mut("rng")).ok_or_else(|| internal(serde::de::Error::custom("no run.rng")))?;
+    *slot = serde_json::to_value(ChaCha8Rng::seed_from_u64(seed)).map_err(internal)?;
+    serde_json::from_value(v).map_err(internal)
+}
+
 /// One environment.
 #[derive(Debug, Clone)]
 pub struct Episode {
@@ -169,6 +189,8 @@ pub struct Episode {
     max_current: Vec<f64>,
     clearance: f64,
     run: RunState,
+    /// The shared reset bank (`reset_bank > 0`).
+    bank: Option<Arc<ResetBank>>,
 }
 
 impl Episode {
@@ -191,7 +213,7 @@ impl Episode {
         let clearance = rotor.tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min);
         let n_tdb = rotor.tdbs.len();
         let dim = observation::obs_dim(p, sim.structure().n(), config.privileged_obs);
-        Ok(Self {
+        let mut episode = Self {
             run: RunState {
                 rng: ChaCha8Rng::seed_from_u64(0),
                 params: EpisodeParams::default(),
@@ -213,7 +235,23 @@ impl Episode {
             config,
             sim,
             baseline,
-        })
+            bank: None,
+        };
+        if episode.config.reset_bank > 0 {
+            let dir = episode.config.reset_bank_dir.clone();
+            episode.bank = Some(ResetBank::shared(&episode, episode.config.reset_bank, dir.as_deref())?);
+        }
+        Ok(episode)
+    }
+
+    /// The baseline controller (its state: that of the last reset or step).
+    pub fn baseline(&self) -> &LinearController {
+        &self.baseline
+    }
+
+    /// The shared reset bank, if `reset_bank > 0`.
+    pub fn reset_bank(&self) -> Option<&Arc<ResetBank>> {
+        self.bank.as_ref()
     }
 
     pub fn obs(&self) -> &[f32] {
@@ -271,6 +309,11 @@ impl Episode {
         if let Some(s) = seed {
             self.run.rng = ChaCha8Rng::seed_from_u64(s);
         }
+        if let Some(bank) = self.bank.clone() {
+            if *options == ResetOptions::default() {
+                return self.reset_from_bank(&bank);
+            }
+        }
         let rng = &mut self.run.rng;
         self.run.params = EpisodeParams {
             spin: uniform(rng, scenario.speed),
@@ -278,6 +321,7 @@ impl Episode {
             phase: uniform(rng, scenario.phase),
             power_loss: uniform(rng, scenario.power_loss),
             fault: scenario.fault,
+            bank_entry: None,
         };
         let noise_seed = rng.next_u64();
         self.sim.restart(self.run.params.spin, Some((self.run.params.unbalance, self.run.params.phase)), noise_seed)?;
@@ -329,6 +373,21 @@ impl Episode {
         self.run.record.terms = RewardTerms::default();
         self.run.record.terminated = false;
         self.write_obs();
+        Ok(())
+    }
+
+    /// A banked reset: entry i (uniform in [0, N) from the env's stream) restored, the env's
+    /// stream kept, the sensor noise reseeded from it.
+    fn reset_from_bank(&mut self, bank: &ResetBank) -> Result<(), RotorError> {
+        let i = self.run.rng.random_range(0..bank.len() as u64);
+        let noise_seed = self.run.rng.next_u64();
+        let entry = bank.entry(i as usize)?;
+        let mut snapshot = (*entry).clone();
+        snapshot.sim = with_noise_seed(snapshot.sim, noise_seed)?;
+        let rng = self.run.rng.clone();
+        self.restore(snapshot)?;
+        self.run.rng = rng;
+        self.run.params.bank_entry = Some(i);
         Ok(())
     }
 
@@ -774,5 +833,197 @@ mod tests {
         // Measured 9.5e-10 and 6.0e-10 (residual motion 9e-11 m/s).
         assert!((lift_trip / (weight - pull) - 1.0).abs() < 5e-9);
         assert!((lift_loss / weight - 1.0).abs() < 5e-9);
+    }
+
+    // ---- The reset bank (issue 13) ----
+
+    use super::super::reset_bank::{entry_seed, BankKey};
+    use super::super::{Autoreset, Batch};
+    use rayon::prelude::*;
+
+    /// Drop at 40-60 Hz with unbalance and 20-30 ms faults, static baseline, sensor noise
+    /// `noise`; settle 10 ms.
+    fn bank_config(n: usize, noise: f64) -> EnvConfig {
+        EnvConfig {
+            task: Task::Drop,
+            scenario: Scenario { speed_range_hz: [40.0, 60.0], unbalance_range_gmm: [0.0, 500.0], phase_range_deg: [0.0, 360.0], power_loss_range_s: [0.02, 0.03], fault_mode: FaultMode::PowerLoss },
+            control_period_s: T,
+            sensor_noise_m: noise,
+            reset_bank: n,
+            ..EnvConfig::default()
+        }
+    }
+
+    fn bits(obs: &[f32]) -> Vec<u32> {
+        obs.iter().map(|x| x.to_bits()).collect()
+    }
+
+    fn json<T: serde::Serialize>(x: &T) -> String {
+        serde_json::to_string(x).unwrap()
+    }
+
+    /// The snapshot with both random streams (env and sensor noise) blanked.
+    fn without_streams(mut s: EpisodeSnapshot) -> serde_json::Value {
+        s.run.rng = ChaCha8Rng::seed_from_u64(0);
+        s.run.params.bank_entry = None;
+        let mut v = serde_json::to_value(&s).unwrap();
+        v["sim"]["run"]["rng"] = serde_json::Value::Null;
+        v
+    }
+
+    /// Entry i is bitwise a fresh episode's direct reset with seed s_i (snapshot, observation,
+    /// record, params, state); the banked env draws i and the noise seed from its own stream
+    /// (reset(seed) reseeds it, reset() continues it) and reseeds the sensor noise with it.
+    #[test]
+    fn a_bank_entry_is_the_direct_reset_with_its_seed() {
+        let n = 4u64;
+        let mut banked = episode(bank_config(n as usize, 1e-7));
+        let bank = banked.reset_bank().expect("reset_bank = 4 makes a bank").clone();
+        assert_eq!(bank.len(), 4);
+        let mut stream = ChaCha8Rng::seed_from_u64(11);
+        for k in 0..6 {
+            let seed = (k == 0).then_some(11);
+            banked.reset(seed, &ResetOptions::default()).unwrap();
+            let i = stream.random_range(0..n);
+            let noise_seed = stream.next_u64();
+            assert_eq!(banked.params().bank_entry, Some(i), "reset {k}: the entry drawn from the env's stream");
+            assert_eq!(banked.run.rng, stream, "reset {k}: the env's stream continues after the draw");
+            let mut direct = episode(bank_config(0, 1e-7));
+            assert!(direct.reset_bank().is_none());
+            direct.reset(Some(entry_seed(i)), &ResetOptions::default()).unwrap();
+            assert_eq!(json(&*bank.entry(i as usize).unwrap()), json(&direct.snapshot()), "entry {i} = direct reset with seed s_{i}");
+            assert_eq!(bits(banked.obs()), bits(direct.obs()));
+            assert_eq!(banked.record(), direct.record());
+            assert_eq!(EpisodeParams { bank_entry: None, ..*banked.params() }, *direct.params());
+            assert_eq!(banked.simulation().generalised_state(), direct.simulation().generalised_state());
+            assert_eq!(without_streams(banked.snapshot()), without_streams(direct.snapshot()));
+            let noise = serde_json::to_value(banked.simulation().snapshot()).unwrap()["run"]["rng"].clone();
+            assert_eq!(noise, serde_json::to_value(ChaCha8Rng::seed_from_u64(noise_seed)).unwrap(), "sensor noise reseeded from the env's stream");
+        }
+        assert!(bank.filled() <= 4 && bank.builds() <= bank.filled());
+    }
+
+    /// Without sensor noise a banked episode then runs bitwise as the direct one: the restore is
+    /// complete (simulation, baseline state, episode state).
+    #[test]
+    fn a_banked_episode_steps_as_the_direct_one() {
+        let mut banked = episode(EnvConfig { action_mode: ActionMode::Residual, ..bank_config(2, 0.0) });
+        banked.reset(Some(5), &ResetOptions::default()).unwrap();
+        let i = banked.params().bank_entry.unwrap();
+        let mut direct = episode(EnvConfig { action_mode: ActionMode::Residual, ..bank_config(0, 0.0) });
+        direct.reset(Some(entry_seed(i)), &ResetOptions::default()).unwrap();
+        for step in 0..20 {
+            let a = [0.3 * (step as f64 * 0.7).sin(); 6];
+            banked.step(&a);
+            direct.step(&a);
+            assert_eq!(bits(banked.obs()), bits(direct.obs()), "step {step}");
+            assert_eq!(banked.record(), direct.record(), "step {step}");
+        }
+    }
+
+    /// Reset options bypass the bank: the reset is the direct one.
+    #[test]
+    fn reset_options_bypass_the_bank() {
+        let options = ResetOptions { power_loss_range_s: Some([0.025; 2]), ..Default::default() };
+        let mut banked = episode(bank_config(3, 1e-7));
+        let mut direct = episode(bank_config(0, 1e-7));
+        banked.reset(Some(9), &options).unwrap();
+        direct.reset(Some(9), &options).unwrap();
+        assert_eq!(banked.params().bank_entry, None);
+        assert_eq!(json(&banked.snapshot()), json(&direct.snapshot()));
+        assert_eq!(bits(banked.obs()), bits(direct.obs()));
+    }
+
+    /// Eight envs sharing a fresh bank of 3 entries, reset twice each (seeded, then continued)
+    /// in parallel on `threads` threads (`reverse`: in the opposite order): every env's state.
+    fn banked_resets(threads: usize, reverse: bool) -> (Vec<String>, usize, usize) {
+        let mut template = episode(bank_config(3, 1e-7));
+        template.bank = None;
+        let bank = super::super::ResetBank::create(&template, BankKey::of(&template), 3, None).unwrap();
+        let mut eps: Vec<Episode> = (0..8).map(|_| Episode { bank: Some(bank.clone()), ..template.clone() }).collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let run = |(k, e): (usize, &mut Episode)| {
+                e.reset(Some(100 + k as u64), &ResetOptions::default()).unwrap();
+                e.reset(None, &ResetOptions::default()).unwrap();
+            };
+            if reverse {
+                eps.par_iter_mut().enumerate().rev().for_each(run);
+            } else {
+                eps.par_iter_mut().enumerate().for_each(run);
+            }
+        });
+        (eps.iter().map(|e| json(&e.snapshot())).collect(), bank.filled(), bank.builds())
+    }
+
+    /// Bank results do not depend on the thread count or on which env built an entry; each
+    /// entry is built once.
+    #[test]
+    fn bank_results_do_not_depend_on_the_threads() {
+        let (one, filled, builds) = banked_resets(1, false);
+        assert_eq!(builds, filled, "each entry built once");
+        let (two, filled2, builds2) = banked_resets(2, true);
+        assert_eq!(builds2, filled2, "each entry built once with two threads racing");
+        assert_eq!(one, two);
+    }
+
+    /// Env i of a batch of any size, sharing the process's bank, is the same as alone.
+    #[test]
+    fn bank_results_do_not_depend_on_the_batch_size() {
+        let cfg = bank_config(3, 1e-7);
+        let rotor = presets::load("paper").unwrap();
+        let ep = episode_of(rotor.clone(), cfg.clone());
+        let sim = Simulation::new(&rotor, cfg.sim_options(&rotor)).unwrap();
+        let lone = |seeds: &[u64], pos: usize| {
+            let mut b = Batch::new(cfg.clone(), &sim, &ep.baseline, seeds.len(), Autoreset::NextStep, Some(3)).unwrap();
+            b.reset(Some(seeds), None, &ResetOptions::default()).unwrap();
+            assert!(b.info(pos).params.bank_entry.is_some());
+            let mut out = vec![(bits(b.env(pos).obs()), json(b.info(pos)))];
+            for step in 0..8 {
+                let a: Vec<f64> = (0..seeds.len()).flat_map(|_| (0..6).map(move |k| ((k + step) as f64).sin())).collect();
+                b.step(&a).unwrap();
+                out.push((bits(b.env(pos).obs()), json(b.info(pos))));
+            }
+            out
+        };
+        assert_eq!(lone(&[40, 41, 42], 2), lone(&[42], 0));
+        assert_eq!(lone(&[40, 41, 42], 0), lone(&[40], 0));
+    }
+
+    /// The disk cache: a second bank of the key reads the first one's entries (bitwise the same,
+    /// no build); a damaged entry is rebuilt.
+    #[test]
+    fn the_bank_disk_cache_is_read_back_and_damaged_entries_are_rebuilt() {
+        let dir = std::env::temp_dir().join(format!("rotor-bank-test-{}", std::process::id()));
+        let mut template = episode(bank_config(2, 1e-7));
+        template.bank = None;
+        let key = BankKey::of(&template);
+        let sub = dir.join(&key.hash);
+        let first = super::super::ResetBank::create(&template, key.clone(), 2, Some(sub.clone())).unwrap();
+        let (e0, e1) = (first.entry(0).unwrap(), first.entry(1).unwrap());
+        assert_eq!(first.builds(), 2);
+        assert!(sub.join("0.json").exists() && sub.join("1.json").exists() && sub.join("key.txt").exists());
+        std::fs::write(sub.join("1.json"), b"{not json").unwrap();
+        let second = super::super::ResetBank::create(&template, key, 2, Some(sub.clone())).unwrap();
+        assert_eq!(json(&*second.entry(0).unwrap()), json(&*e0));
+        assert_eq!(second.builds(), 0, "entry 0 read from disk");
+        assert_eq!(json(&*second.entry(1).unwrap()), json(&*e1));
+        assert_eq!(second.builds(), 1, "the damaged entry 1 rebuilt");
+        // Another configuration has another key (and directory).
+        let other = episode(EnvConfig { settle_time_s: 0.02, ..bank_config(2, 1e-7) });
+        assert_ne!(BankKey::of(&other).hash, BankKey::of(&template).hash);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Envs of one configuration share one bank in the process; N and the key select it.
+    #[test]
+    fn envs_of_one_configuration_share_the_bank() {
+        let a = episode(bank_config(5, 1e-7));
+        let b = episode(bank_config(5, 1e-7));
+        let c = episode(bank_config(6, 1e-7));
+        let d = episode(EnvConfig { force_limit_n: 50e3, ..bank_config(5, 1e-7) });
+        assert!(Arc::ptr_eq(a.reset_bank().unwrap(), b.reset_bank().unwrap()));
+        assert!(!Arc::ptr_eq(a.reset_bank().unwrap(), c.reset_bank().unwrap()));
+        assert!(!Arc::ptr_eq(a.reset_bank().unwrap(), d.reset_bank().unwrap()));
     }
 }

@@ -8,8 +8,10 @@ pub mod config;
 pub mod episode;
 pub mod observation;
 pub mod pool;
+pub mod reset_bank;
 pub mod reward;
 
 pub use batch::{Autoreset, Batch, EnvInfo};
 pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, ScenarioSi, Task};
-pub use episode::{Episode, EpisodeParams, ResetOptions, StepRecord};
+pub use episode::{Episode, EpisodeParams, EpisodeSnapshot, ResetOptions, StepRecord};
+pub use reset_bank::ResetBank;
