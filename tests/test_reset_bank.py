@@ -8,9 +8,9 @@ reset of seed s_i, thread and batch-size independence: the Rust tests
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,3 +163,26 @@ print(json.dumps(out))
     # Another configuration: another key, another directory.
     gym.make("RotorDrop-v0", reset_bank=2, reset_bank_dir=str(tmp_path), power_loss_range_s=(0.02, 0.025)).reset(seed=0)
     assert len(list(tmp_path.iterdir())) == 2
+
+
+def test_banked_batches_do_not_depend_on_the_thread_count():
+    """The same banked vector env run with RAYON_NUM_THREADS=1 and 2 (fresh processes, so each
+    builds its bank): bitwise the same observations and entries over resets and autoresets."""
+    code = """
+import hashlib, sys, numpy as np, gymnasium as gym, rotor_gym
+env = gym.make_vec("RotorDrop-v0", 6, reset_bank=4, power_loss_range_s=(0.02, 0.03), max_episode_steps=4)
+h = hashlib.sha256()
+obs, info = env.reset(seed=50)
+h.update(obs.tobytes()); h.update(info["reset_bank_entry"].tobytes())
+rng = np.random.default_rng(0)
+for _ in range(12):
+    obs, reward, term, trunc, info = env.step(rng.uniform(-1, 1, size=(6, 6)))
+    h.update(obs.tobytes()); h.update(reward.tobytes()); h.update(info["reset_bank_entry"].tobytes())
+print(h.hexdigest())
+"""
+
+    def digest(threads: int) -> str:
+        env = {**os.environ, "RAYON_NUM_THREADS": str(threads)}
+        return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env).stdout.strip()
+
+    assert digest(1) == digest(2)
