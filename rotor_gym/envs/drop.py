@@ -38,6 +38,14 @@ DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levita
     ``unbalance_range_gmm``, ``phase_range_deg``, ``power_loss_range_s`` (a number fixes the
     value) or the aliases ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``, and
     ``fault_mode``.
+
+    ``reset_bank=N`` (N > 0) makes resets cheap: a reset without options restores one of N starts
+    shared by every env of the same configuration in the process (drawn uniformly, with
+    replacement, from the env's stream; the sensor noise is reseeded), each built once as exactly
+    the direct reset of a fixed seed. One episode's start is distributed as a direct reset's;
+    episodes share N starts. ``reset(options=...)`` bypasses the bank. ``info["reset_bank_entry"]``
+    is the entry (-1: a direct reset); ``reset_bank_dir`` caches entries on disk
+    (docs/performance.md).
 """ + _docs.EPISODE_END.format(steps=MAX_EPISODE_STEPS, seconds=MAX_EPISODE_STEPS / 1000) + """
     ## Arguments
 

@@ -1,5 +1,6 @@
-//! ROTOR_CORE_SOURCE_HASH: a fingerprint (FNV-1a 64) of every file under src/, so that caches
-//! of simulated results (the reset bank's disk cache) are keyed by the code that made them.
+//! ROTOR_CORE_SOURCE_HASH: a fingerprint (FNV-1a 64) of every file under src/ and of the
+//! workspace's Cargo.lock (the dependency versions), so that caches of simulated results (the
+//! reset bank's disk cache) are keyed by the code that made them.
 
 use std::path::Path;
 
@@ -17,10 +18,16 @@ fn visit(dir: &Path, files: &mut Vec<std::path::PathBuf>) {
 
 fn main() {
     println!("cargo:rerun-if-changed=src");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = manifest.join("src");
     let mut files = Vec::new();
     visit(&root, &mut files);
     files.sort();
+    let lock = manifest.join("../../Cargo.lock");
+    if lock.exists() {
+        println!("cargo:rerun-if-changed=../../Cargo.lock");
+        files.push(lock);
+    }
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bytes: &[u8]| {
         for &b in bytes {
@@ -29,7 +36,7 @@ fn main() {
         }
     };
     for f in &files {
-        let rel = f.strip_prefix(&root).unwrap_or(f);
+        let rel = f.strip_prefix(&root).map(Path::to_path_buf).unwrap_or_else(|_| f.file_name().map(Into::into).unwrap_or_default());
         eat(rel.to_string_lossy().as_bytes());
         eat(&[0]);
         eat(&std::fs::read(f).unwrap_or_default());
