@@ -167,6 +167,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// A fresh sensor-noise generator seeded with `seed`, as [`Simulation::restart`] seeds it.
+    pub fn reseed_noise(&mut self, seed: u64) {
+        self.run.rng = ChaCha8Rng::seed_from_u64(seed);
+    }
+
     pub fn snapshot(&self) -> SimSnapshot {
         SimSnapshot { spin: self.options.spin, run: self.run.clone() }
     }
