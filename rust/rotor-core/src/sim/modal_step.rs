@@ -92,10 +92,14 @@ pub struct ModalStepper {
     /// h [φ₁ − φ₂] β and h φ₂ β (2n × n_c): weights of the start and end contact forces.
     g_start: DMatrix<f64>,
     g_end: DMatrix<f64>,
+    /// e^{Λh} G_end + G_start: both weights of a force that ended one step and starts the next,
+    /// so that the running prediction needs one 2n × n_c product per step.
+    g_carry: DMatrix<f64>,
     /// h φ₁(Λh) T⁻¹ [0; M⁻¹ g, M⁻¹ Pₐᵀ k_i] (2n × (1 + m)): gravity and 1 A in each channel.
     g_const: DMatrix<f64>,
     /// H = [P_c 0; 0 P_c] T (2n_c × 2n).
-    out: DMatrix<f64>,
+    /// Hᵀ (2n × 2n_c; dot products of contiguous columns).
+    out_t: DMatrix<f64>,
     /// W = H G_end (2n_c × n_c).
     w: DMatrix<f64>,
     /// (I − s W_u)⁻¹ s: the contact-free end force from the predicted displacements.
@@ -103,6 +107,20 @@ pub struct ModalStepper {
     /// X per unit unbalance force amplitude (2n), and H X (2n_c).
     unb_modal: Vec<C64>,
     unb_out: Vec<C64>,
+}
+
+/// ζ ← e^{Λh} ζ, block by block.
+fn rotate(blocks: &[(usize, bool)], rotation: &[(f64, f64)], zeta: &mut DVector<f64>) {
+    for (&(j, pair), &(c, s)) in blocks.iter().zip(rotation) {
+        if pair {
+            // ψ = ζ_j − i ζ_j+1 → (c + is) ψ.
+            let (a, b) = (zeta[j], zeta[j + 1]);
+            zeta[j] = c * a + s * b;
+            zeta[j + 1] = c * b - s * a;
+        } else {
+            zeta[j] *= c;
+        }
+    }
 }
 
 /// φ₁(z) = (eᶻ − 1)/z and φ₂(z) = (eᶻ − 1 − z)/z², by their Taylor series for small |z|.
@@ -226,6 +244,14 @@ impl ModalStepper {
         h_rows.view_mut((n_c, n), (n_c, n)).copy_from(pc);
         let out = &h_rows * &t;
         let w = &out * &g_end;
+        let out_t = out.transpose();
+        let mut g_carry = g_end.clone();
+        for c in 0..n_c {
+            let mut col = g_carry.column(c).into_owned();
+            rotate(&blocks, &rotation, &mut col);
+            g_carry.set_column(c, &col);
+        }
+        g_carry += &g_start;
         let mut i_sw = DMatrix::identity(n_c, n_c) - w.rows(0, n_c) * m.shift;
         i_sw = match i_sw.lu().try_inverse() {
             Some(inv) => inv,
@@ -260,13 +286,13 @@ impl ModalStepper {
         if !(unb_modal.iter().all(|v| v.re.is_finite() && v.im.is_finite()) && g_end.iter().all(|v| v.is_finite())) {
             return Ok(None);
         }
-        Ok(Some(Self { n, n_c, shift: m.shift, t, t_inv, blocks, rotation, g_start, g_end, g_const, out, w, free, unb_modal, unb_out }))
+        Ok(Some(Self { n, n_c, shift: m.shift, t, t_inv, blocks, rotation, g_start, g_end, g_carry, g_const, out_t, w, free, unb_modal, unb_out }))
     }
 
     /// Heap bytes of the map.
     pub fn heap_bytes(&self, holders: usize) -> usize {
         let f = std::mem::size_of::<f64>();
-        let mats = self.t.len() + self.t_inv.len() + self.g_start.len() + self.g_end.len() + self.g_const.len() + self.out.len() + self.w.len() + self.free.len();
+        let mats = self.t.len() + self.t_inv.len() + self.g_start.len() + self.g_end.len() + self.g_carry.len() + self.g_const.len() + self.out_t.len() + self.w.len() + self.free.len();
         apportioned(mats * f + (self.unb_modal.len() + self.unb_out.len()) * 2 * f + self.rotation.len() * 2 * f, holders)
     }
 
@@ -302,20 +328,25 @@ impl ModalStepper {
         x.gemv(1.0, &self.t, work, 0.0);
     }
 
-    /// ζ ← e^{Λh} ζ + G_const e + G_start f_start (the predictor, without the end force).
+    /// ζ ← e^{Λh} ζ + G_const e + G_start f_start: the first prediction of a period, from
+    /// the state ζ (without the end force).
     pub fn predict(&self, zeta: &mut DVector<f64>, const_input: &DVector<f64>, f_start: &DVector<f64>) {
-        for (&(j, pair), &(c, s)) in self.blocks.iter().zip(&self.rotation) {
-            if pair {
-                // ψ = ζ_j − i ζ_j+1 → (c + is) ψ.
-                let (a, b) = (zeta[j], zeta[j + 1]);
-                zeta[j] = c * a + s * b;
-                zeta[j + 1] = c * b - s * a;
-            } else {
-                zeta[j] *= c;
-            }
-        }
+        rotate(&self.blocks, &self.rotation, zeta);
         *zeta += const_input;
         zeta.gemv(1.0, &self.g_start, f_start, 1.0);
+    }
+
+    /// The next prediction from the last one: ζ_p ← e^{Λh} ζ_p + G_const e + G_carry f, f the
+    /// force at the end of the last step (whose G_end f was not added to ζ_p).
+    pub fn predict_next(&self, zeta_pred: &mut DVector<f64>, const_input: &DVector<f64>, f: &DVector<f64>) {
+        rotate(&self.blocks, &self.rotation, zeta_pred);
+        *zeta_pred += const_input;
+        zeta_pred.gemv(1.0, &self.g_carry, f, 1.0);
+    }
+
+    /// The state at the end of a step from its prediction: ζ_p + G_end f.
+    pub fn finish(&self, zeta_pred: &mut DVector<f64>, f: &DVector<f64>) {
+        zeta_pred.gemv(1.0, &self.g_end, f, 1.0);
     }
 
     /// The per-step constant input G_const [1; i].
@@ -328,15 +359,14 @@ impl ModalStepper {
 
     /// y = H ζ + Re(H X a e^{iθ}).
     pub fn outputs(&self, zeta: &DVector<f64>, unbalance: C64, y: &mut DVector<f64>) {
-        y.gemv(1.0, &self.out, zeta, 0.0);
+        y.gemv_tr(1.0, &self.out_t, zeta, 0.0);
         for (v, x) in y.iter_mut().zip(&self.unb_out) {
             *v += (x * unbalance).re;
         }
     }
 
-    /// ζ ← ζ + G_end f, y ← y + W f (the end force applied to the prediction).
-    pub fn correct(&self, zeta: &mut DVector<f64>, y: &mut DVector<f64>, f: &DVector<f64>) {
-        zeta.gemv(1.0, &self.g_end, f, 1.0);
+    /// y ← y + W f: the end outputs from the predicted ones and the end force.
+    pub fn correct_outputs(&self, y: &mut DVector<f64>, f: &DVector<f64>) {
         y.gemv(1.0, &self.w, f, 1.0);
     }
 
@@ -546,13 +576,17 @@ mod tests {
             let mut y = DVector::zeros(2);
             st.outputs(&zeta, C64::new(0.0, 0.0), &mut y);
             let mut f0 = DVector::from_element(1, f_of(y[0]));
-            for _ in 0..steps {
-                st.predict(&mut zeta, &ci, &f0);
+            for k in 0..steps {
+                if k == 0 {
+                    st.predict(&mut zeta, &ci, &f0);
+                } else {
+                    st.predict_next(&mut zeta, &ci, &f0);
+                }
                 st.outputs(&zeta, C64::new(0.0, 0.0), &mut y);
                 // Linear force law f = a u: f = a (u_p + W f) → f = a u_p / (1 − a W).
                 let a = f_of(1.0) - f_of(0.0);
                 let f1 = DVector::from_element(1, a * y[0] / (1.0 - a * st.w()[(0, 0)]));
-                st.correct(&mut zeta, &mut y, &f1);
+                st.correct_outputs(&mut y, &f1);
                 f0 = f1;
             }
             y[0]

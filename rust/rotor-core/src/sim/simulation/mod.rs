@@ -81,6 +81,9 @@ pub(super) struct ModalUse {
     pub(super) y: DVector<f64>,
     pub(super) const_input: DVector<f64>,
     pub(super) f_start: DVector<f64>,
+    /// The end force of the step before (extrapolated Newton start) and the start itself.
+    pub(super) f_before: DVector<f64>,
+    pub(super) f_guess: DVector<f64>,
     pub(super) x: DVector<f64>,
     pub(super) x_work: DVector<f64>,
     pub(super) contact: ContactWork,
@@ -89,7 +92,7 @@ pub(super) struct ModalUse {
 impl ModalUse {
     /// Own buffers plus this holder's share of the map.
     fn heap_bytes(&self) -> usize {
-        let vectors = self.zeta.len() + self.y.len() + self.const_input.len() + self.f_start.len() + self.x.len() + self.x_work.len();
+        let vectors = self.zeta.len() + self.y.len() + self.const_input.len() + self.f_start.len() + self.f_before.len() + self.f_guess.len() + self.x.len() + self.x_work.len();
         vectors * std::mem::size_of::<f64>() + self.contact.heap_bytes() + self.map.heap_bytes(Arc::strong_count(&self.map))
     }
 }

@@ -292,7 +292,8 @@ impl Simulation {
         let (dim, n_c) = (2 * self.shared.structure.n(), map.n_contact());
         let z = DVector::zeros;
         self.modal = Some(Box::new(ModalUse {
-            key, map, zeta: z(dim), y: z(2 * n_c), const_input: z(dim), f_start: z(n_c), x: z(dim), x_work: z(dim), contact: ContactWork::new(n_c),
+            key, map, zeta: z(dim), y: z(2 * n_c), const_input: z(dim), f_start: z(n_c), f_before: z(n_c), f_guess: z(n_c), x: z(dim), x_work: z(dim),
+            contact: ContactWork::new(n_c),
         }));
         Some(())
     }
@@ -375,18 +376,35 @@ impl Simulation {
         }
         mu.f_start.axpy(mu.map.shift(), &self.tdb_u, 1.0);
         let mut in_contact = self.last_forces.iter().any(|f| f.fx != 0.0 || f.fy != 0.0);
+        let mut was_in_contact = false;
         let (tol, max_it) = (self.options.hht.newton_tolerance, self.options.hht.max_newton_iterations);
+        // mu.zeta holds the running prediction (the state without the last end force, which
+        // the next prediction carries; `finish` adds it at the end of the period).
         for k in 1..=substeps {
             let t = t0 + k as f64 * h;
-            mu.map.predict(&mut mu.zeta, &mu.const_input, &mu.f_start);
+            if k == 1 {
+                mu.map.predict(&mut mu.zeta, &mu.const_input, &mu.f_start);
+            } else {
+                mu.map.predict_next(&mut mu.zeta, &mu.const_input, &mu.f_start);
+            }
             mu.map.outputs(&mu.zeta, self.unbalance_phasor(t), &mut mu.y);
             let forces = forces_of(&self.shared.rotor, &self.options, self.run.fault, &self.run.currents, self.spin, &self.run.race, h);
-            let guess = in_contact.then_some(&mu.f_start);
+            // Newton start: the last force, linearly extrapolated over two contact steps.
+            if in_contact && was_in_contact {
+                mu.f_guess.copy_from(&mu.f_start);
+                mu.f_guess *= 2.0;
+                mu.f_guess -= &mu.f_before;
+            } else {
+                mu.f_guess.copy_from(&mu.f_start);
+            }
+            let guess = in_contact.then_some(&mu.f_guess);
             let Some(iterations) = mu.map.end_force(&mu.y, guess, &forces, tol, max_it, &mut mu.contact) else {
                 return Ok(false);
             };
+            was_in_contact = in_contact;
             in_contact = iterations > 0;
-            mu.map.correct(&mut mu.zeta, &mut mu.y, &mu.contact.f);
+            mu.map.correct_outputs(&mut mu.y, &mu.contact.f);
+            std::mem::swap(&mut mu.f_before, &mut mu.f_start);
             mu.f_start.copy_from(&mu.contact.f);
             self.run.time = t;
             self.run.steps += 1;
@@ -394,6 +412,7 @@ impl Simulation {
             self.tdb_w.copy_from(&mu.y.rows(n_c, n_c));
             self.finish_step(h)?;
         }
+        mu.map.finish(&mut mu.zeta, &mu.f_start);
         mu.map.from_modal(&mu.zeta, self.unbalance_phasor(self.run.time), &mut mu.x, &mut mu.x_work);
         Ok(true)
     }
