@@ -27,6 +27,7 @@ SECTION_KEYS = {
                          "target", "met", "numpy_wall_s", "rust_wall_s", "simulated_s", "section_wall_s"},
     "memory": {"accounted", "measured_rss", "target_per_env_bytes", "met", "section_wall_s"},
     "flops": {"dims", "default_path", "counts", "per_env_step", "peak", "achieved", "section_wall_s"},
+    "rl_workloads": {"random_direct", "first_reset", "levitated", "drop", "section_wall_s"},
 }
 ENV_ROW_KEYS = {"kind", "workload", "num_envs", "threads", "repeats", "median_steps_per_s", "rates",
                 "simulated_s_per_env_step"}
@@ -105,9 +106,19 @@ def test_quick_json_has_every_section_and_key(report):
     assert [(a["path"], a["kind"], a["num_envs"], a["threads"]) for a in flops["achieved"]] == \
         [(p, *c) for p in flops["per_env_step"] for c in cases]
 
+    rl = report["rl_workloads"]
+    # Issue 13's rows, each variant against v0 (HHT) in the same run; the bank also warm.
+    labels = [r["label"] for r in rl["random_direct"]["rows"]]
+    assert labels[:2] == ["RotorDrop-v0 (HHT)", "RotorDrop-v1 (modal)"] and len(labels) == 4 and "warm" in labels[3]
+    assert all(r["steps_per_s"] > 0 and r["max_step_s"] >= r["median_step_s"] > 0 for r in rl["random_direct"]["rows"])
+    assert len(rl["first_reset"]["rows"]) == 4 and all(r["first_reset_s"] > 0 for r in rl["first_reset"]["rows"])
+    assert rl["levitated"]["rotor_steps_per_s"] > 0 and rl["levitated"]["cartpole_steps_per_s"] > 0
+    assert [r["integrator"] for r in rl["drop"]["rows"]] == ["hht", "modal"]
+    assert rl["drop"]["rows"][0]["speedup_vs_hht"] == 1.0
+
     names = [t["name"] for t in report["targets"]]
     # Throughput targets need a 256-env, 2-thread row, which the quick run does not have.
-    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 5 + 2 * (256 in sizes and 2 in threads)
+    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 5 + 2 * (256 in sizes and 2 in threads) + 4 + 4 + 1 + 2
     assert all(isinstance(t["met"], bool) and t["comparison"] in (">=", "<=") for t in report["targets"])
 
 
@@ -133,7 +144,7 @@ def test_quick_json_numbers_are_finite_and_measured_ones_positive(report):
 def test_sizes_threads_repeats_and_skip_options(capsys):
     """The original smoke test: chosen sizes and threads, one window; skipped sections are marked."""
     argv = ["bench", "--sizes", "2", "--threads", "1", "--repeats", "1", "--min-time", "0.05", "--quick",
-            "--skip", "drop,numpy,memory,flops", "--json"]
+            "--skip", "drop,numpy,memory,flops,rl", "--json"]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     rows = report["env_throughput"]["rows"]
@@ -141,12 +152,12 @@ def test_sizes_threads_repeats_and_skip_options(capsys):
         [("single", 1, 1, 1), ("single", 1, 1, 1), ("vector", 2, 1, 1), ("vector", 4, 1, 1), ("vector", 4, 1, 1)]
     assert all(r["median_steps_per_s"] > 0 for r in rows)
     assert report["env_throughput"]["thread_scaling"] == []
-    assert all(report[k] == {"skipped": True} for k in ("drop_realtime", "numpy_crosscheck", "memory", "flops"))
+    assert all(report[k] == {"skipped": True} for k in ("drop_realtime", "numpy_crosscheck", "memory", "flops", "rl_workloads"))
     assert report["targets"] == []
 
 
 def test_table_output_is_markdown(capsys):
-    assert main(["bench", "--quick", "--sizes", "1", "--skip", "drop,numpy,memory,flops"]) == 0
+    assert main(["bench", "--quick", "--sizes", "1", "--skip", "drop,numpy,memory,flops,rl"]) == 0
     text = capsys.readouterr().out
     assert "## Machine" in text and "## Environment throughput" in text
     assert "| what | workload | num_envs | threads | env-steps/s (median) |" in text

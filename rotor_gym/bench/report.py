@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from rotor_gym.bench.settings import (MEMORY_TARGET_BYTES, NUMPY_SPEEDUP_TARGET, PEAK_FORCE_TOLERANCE, REALTIME_TARGET,
+                                     RL_CARTPOLE_TARGET, RL_DROP_TARGET, RL_FIRST_RESET_TARGET, RL_RANDOM_TARGET,
                                      THREAD_SCALING_TARGET, THROUGHPUT_TARGET, THROUGHPUT_TARGET_ENVS)
 
 
@@ -31,6 +32,17 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
                 add(f"drop real-time factor, {r['label']}", r["realtime_factor"], ">=", REALTIME_TARGET, "x real time")
                 add(f"peak TDB force vs full, {r['label']}", r["max_abs_peak_deviation"], "<=", PEAK_FORCE_TOLERANCE,
                     "relative")
+    rl = results.get("rl_workloads", {})
+    if "random_direct" in rl:
+        for x in rl["random_direct"]["rows"]:
+            add(f"make_vec {x['num_envs']}, random direct actions, default episodes: {x['label']}", x["steps_per_s"], ">=",
+                RL_RANDOM_TARGET, "env-steps/s")
+        for x in rl["first_reset"]["rows"]:
+            add(f"first reset of make_vec {x['num_envs']}: {x['label']}", x["first_reset_s"], "<=", RL_FIRST_RESET_TARGET, "s")
+        add(f"levitated make_vec {rl['levitated']['num_envs']} vs CartPoleVectorEnv", rl["levitated"]["ratio_to_cartpole"], ">=",
+            RL_CARTPOLE_TARGET, "x")
+        for x in rl["drop"]["rows"]:
+            add(f"paper drop 150 Hz / 500 g mm, {x['integrator']}", x["realtime_factor"], ">=", RL_DROP_TARGET, "x real time")
     if "rust_speedup_vs_numpy" in results.get("numpy_crosscheck", {}):
         add("Rust speed vs NumPy/SciPy", results["numpy_crosscheck"]["rust_speedup_vs_numpy"], ">=", NUMPY_SPEEDUP_TARGET, "x")
     if "accounted" in results.get("memory", {}):
@@ -131,6 +143,24 @@ def format_tables(r: dict[str, Any]) -> str:
                    + _table(["path", "integration FLOPs", "control FLOPs", "FLOPs per env-step"], counts) + "\n\n"
                    + _table(["path", "what", "threads", "env-steps/s", "GFLOP/s", "peak GFLOP/s (NumPy matmul)",
                              "achieved / peak"], rows))
+    rl = r.get("rl_workloads", {})
+    if "random_direct" in rl:
+        rd, fr, lev, dr = rl["random_direct"], rl["first_reset"], rl["levitated"], rl["drop"]
+        base = rd["rows"][0]["steps_per_s"]
+        out.append("## Issue 13 workloads: " + rd["workload"] + "\n\n" + _table(
+            ["variant", "num_envs", "vector steps", "env-steps/s", "vs first row", "first reset s", "median / max vector step s"],
+            [[x["label"], x["num_envs"], x["vector_steps"], f"{x['steps_per_s']:,.0f}", f"{x['steps_per_s'] / base:.2f}x",
+              f"{x['first_reset_s']:.2f}", f"{x['median_step_s']:.4f} / {x['max_step_s']:.3f}"] for x in rd["rows"]]))
+        out.append("## Issue 13 workloads: " + fr["workload"] + "\n\n" + _table(
+            ["variant", "num_envs", "first reset s"], [[x["label"], x["num_envs"], f"{x['first_reset_s']:.3f}"] for x in fr["rows"]]))
+        out.append("## Issue 13 workloads: levitated\n\n" + lev["workload"] + "\n\n" + _table(
+            ["num_envs", "RotorDrop-v1 env-steps/s", "CartPoleVectorEnv env-steps/s", "ratio"],
+            [[lev["num_envs"], f"{lev['rotor_steps_per_s']:,.0f}", f"{lev['cartpole_steps_per_s']:,.0f}",
+              f"{lev['ratio_to_cartpole']:.3f}"]]))
+        out.append("## Issue 13 workloads: " + dr["workload"] + "\n\n" + _table(
+            ["integrator", "wall s (median)", "x real time", "vs HHT", "peak CD1 / CD2 / ES (kN)", "impacts > 10 kN"],
+            [[x["integrator"], f"{x['median_wall_s']:.3f}", f"{x['realtime_factor']:.2f}x", f"{x['speedup_vs_hht']:.2f}x",
+              _kn(x["peak_force_n"]), " / ".join(str(v) for v in x["impacts_over_10kn"].values())] for x in dr["rows"]]))
     if r["targets"]:
         out.append("## Targets\n\n" + _table(["target", "measured", "required", "met"],
                                              [[t["name"], f"{t['measured']:.4g} {t['unit']}", f"{t['comparison']} {t['target']:g}",

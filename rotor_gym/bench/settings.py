@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-SECTIONS = ("env", "drop", "numpy", "memory", "flops")
+SECTIONS = ("env", "drop", "numpy", "memory", "flops", "rl")
 
 #: The issue's targets.
 REALTIME_TARGET = 100.0  # reduced-model paper drop, x faster than real time (README)
@@ -15,6 +15,11 @@ MEMORY_TARGET_BYTES = 16 * 1024  # per env
 THROUGHPUT_TARGET = 500_000.0  # env-steps/s of make_vec(THROUGHPUT_TARGET_ENVS) on 2 threads
 THROUGHPUT_TARGET_ENVS = 256
 THREAD_SCALING_TARGET = 1.8  # 2 threads vs 1 at THROUGHPUT_TARGET_ENVS
+#: Issue 13's targets (section ``rl``).
+RL_RANDOM_TARGET = 20_000.0  # env-steps/s, make_vec(64), random direct actions, default episodes, 2 threads
+RL_FIRST_RESET_TARGET = 1.0  # s, first reset of make_vec(256)
+RL_CARTPOLE_TARGET = 0.7  # levitated make_vec(256) vs CartPoleVectorEnv(256)
+RL_DROP_TARGET = 30.0  # x real time, paper drop 150 Hz / 500 g mm, 1 thread
 
 #: The paper drop scenario.
 DROP_ROTOR = "paper"
@@ -63,6 +68,11 @@ class Settings:
     flops_envs: int = 256
     matmul_size: int = 1024
     matmul_repeats: int = 10
+    rl_envs: int = 64  # section rl: random direct actions
+    rl_steps: int = 600
+    rl_reset_envs: int = 256
+    rl_levitated_envs: int = 256
+    rl_drop_duration: float = 0.5
     quick: bool = False
 
     @classmethod
@@ -71,7 +81,8 @@ class Settings:
         base = dict(sizes=(1, 4), repeats=1, min_time=0.05, min_steps=2, big_batch_repeats=1, episode_min_time=0.1,
                     episode_sizes=(4,), episode_vector_steps=3, one_speed_sizes=(4,),
                     drop_duration=0.02, drop_repeats=1, numpy_window=0.003, numpy_repeats=1, memory_envs=32,
-                    memory_steps=2, flops_envs=4, matmul_size=256, matmul_repeats=3, quick=True)
+                    memory_steps=2, flops_envs=4, matmul_size=256, matmul_repeats=3, rl_envs=4, rl_steps=3, rl_reset_envs=4,
+                    rl_levitated_envs=4, rl_drop_duration=0.005, quick=True)
         return cls(**{**base, **overrides})
 
     def repeats_for(self, num_envs: int) -> int:

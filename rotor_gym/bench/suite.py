@@ -14,6 +14,7 @@ from rotor_gym.bench.machine import machine_info
 from rotor_gym.bench.memory import memory_section
 from rotor_gym.bench.numpy_ratio import numpy_section
 from rotor_gym.bench.report import targets
+from rotor_gym.bench.rl import rl_section
 from rotor_gym.bench.settings import Settings
 
 
@@ -29,6 +30,7 @@ def run_suite(s: Settings, skip: tuple[str, ...] = (), progress: Callable[[str],
         ("numpy", "numpy_crosscheck", lambda: numpy_section(s)),
         ("memory", "memory", lambda: memory_section(s)),
         ("flops", "flops", lambda: flops_section(s, results.get("env_throughput", {}).get("rows"))),
+        ("rl", "rl_workloads", lambda: rl_section(s)),
     ]
     for name, key, measure in sections:
         if name in skip:
