@@ -9,6 +9,9 @@ is re-implemented here: time stepping, Newton iteration, contact law, unbalance,
 Sources (the Rust code this mirrors):
 
 * ``rust/rotor-core/src/sim/hht.rs``: HHT-α step with the contact Newton on the local DoFs;
+* ``rust/rotor-core/src/sim/modal_step.rs``: the modal contact integrator (``integrator="modal"``,
+  RotorDrop-v1), re-implemented in :class:`_Modal` with a different factorisation (complex
+  diagonalisation by SciPy) and a full Newton iteration;
 * ``rust/rotor-core/src/forces/tdb.rs``: the TDB force law;
 * ``rust/rotor-core/src/sim/simulation/stepping.rs``: external forces, fixed substeps, TDB statistics;
 * ``rust/rotor-core/src/scenario/drop.rs``: the drop scenario;
@@ -90,7 +93,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import block_diag, eig, lu_factor, lu_solve
 
 __all__ = ["CrosscheckError", "TdbParams", "ReducedModel", "tdb_force", "friction_coefficient", "from_simulation",
            "simulate", "drop_scenario", "compare_timing"]
@@ -212,6 +215,11 @@ class ReducedModel:
     max_newton_iterations: int = 40
     impact_threshold: float = 10e3  # N
     divergence_penetration: float = 50.0  # × clearance
+    #: "hht" or "modal" (the integrator the Rust simulation was built with).
+    integrator: str = "hht"
+    #: Shift stiffness s at the contact DoFs of the modal integrator (N/m): the Rust
+    #: modal_step.rs rule, total mass × (2π · 20 Hz)² / n_tdb while the AMBs are unpowered.
+    shift: float = 0.0
 
     def local_forces(self, t: float) -> np.ndarray:
         """State-independent local forces at time t (N): the unbalance m e Ω² [cos, sin](Ωt + φ)."""
@@ -246,7 +254,10 @@ def from_simulation(sim: Any) -> ReducedModel:
         raise ValueError("crosscheck: only the reduced model (fixed substeps) is re-implemented")
     if not np.array_equal(rows, expected):
         raise ValueError("crosscheck: only TDB contact forces are nonlinear here (amb_model='linear')")
+    integrator = str(d.get("integrator", "hht"))
+    shift = sim.rotor.total_mass * (2 * np.pi * 20.0) ** 2 / len(tdb) if integrator == "modal" else 0.0
     return ReducedModel(
+        integrator=integrator, shift=shift,
         M=np.asarray(d["M"]), K=np.asarray(d["K"]), D=np.asarray(d["D"]), gravity=np.asarray(d["gravity"]),
         P=np.asarray(d["P"]), tdb_rows=rows, unbalance_row=d["unbalance"],
         unbalance_magnitude=float(d["unbalance_magnitude"]), unbalance_phase=float(d["unbalance_phase"]),
@@ -341,6 +352,149 @@ class _Hht:
 
 
 # --------------------------------------------------------------------------------------------
+# Modal (exponential) integrator
+# --------------------------------------------------------------------------------------------
+
+def _phi12(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """φ₁(z) = (eᶻ − 1)/z, φ₂(z) = (eᶻ − 1 − z)/z², by their series where |z| < 0.5."""
+    z = np.asarray(z, dtype=complex)
+    small = np.abs(z) < 0.5
+    zs = np.where(small, z, 0.0)
+    p1, p2, term = np.zeros_like(z), np.zeros_like(z), np.ones_like(z)
+    for j in range(20):
+        p1, p2 = p1 + term, p2 + term / (j + 2)
+        term = term * zs / (j + 2)
+    zb = np.where(small, 1.0, z)
+    e = np.exp(zb)
+    return np.where(small, p1, (e - 1) / zb), np.where(small, p2, (e - 1 - zb) / zb ** 2)
+
+
+class _Modal:
+    """The modal contact integrator of ``rust/rotor-core/src/sim/modal_step.rs``, written
+    independently: the state matrix diagonalised in complex arithmetic (SciPy's ``eig``) where
+    Rust uses real 2 × 2 blocks, the unbalance's steady response solved in physical coordinates,
+    and a full Newton iteration with central differences at every iterate where Rust keeps a
+    chord matrix. Same equations:
+
+        x = [q; q̇],  ẋ = A x + b_g + B_u f_u(t) + B_c F̃(y),  K̃ = K + s Pₙᵀ Pₙ,  F̃ = F + s u,
+        ξ = V⁻¹ (x − x_u(t)),  x_u = Re(Y e^{iθ(t)}),  (iΩ − A) Y = B_u [1; −i] m e Ω²,
+        ξ₁ = e^{Λh} ξ₀ + h φ₁(Λh) V⁻¹ b_g + h [φ₁ − φ₂](Λh) V⁻¹ B_c F̃₀ + h φ₂(Λh) V⁻¹ B_c F̃₁,
+
+    F̃₁ implicit through y₁ = [Pₙ q₁; Pₙ q̇₁]."""
+
+    def __init__(self, model: ReducedModel, h: float):
+        m, self.model, self.h = model, model, h
+        n = m.M.shape[0]
+        self.n = n
+        self.Pn = Pn = m.P[m.tdb_rows]
+        nc = Pn.shape[0]
+        m_inv = np.linalg.inv(m.M)
+        k_shift = m.K + m.shift * Pn.T @ Pn
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-m_inv @ k_shift, -m_inv @ m.D]])
+        lam, V = eig(A)
+        # Invert the basis of the scaled state [q; q̇/ω_s] (cond ≈ 1e3 instead of 2e6).
+        omega_s = np.sqrt(np.abs(lam).max() * np.abs(lam[lam != 0]).min())
+        scale = np.concatenate([np.ones(n), np.full(n, 1.0 / omega_s)])
+        v_hat = scale[:, None] * V
+        v_hat /= np.linalg.norm(v_hat, axis=0)
+        self.V = v_hat / scale[:, None]
+        v_inv = np.linalg.inv(v_hat) * scale[None, :]
+        self.E = np.exp(lam * h)
+        p1, p2 = _phi12(lam * h)
+        beta = v_inv @ np.vstack([np.zeros((n, nc)), m_inv @ Pn.T])
+        self.G_start = (h * (p1 - p2))[:, None] * beta
+        self.G_end = (h * p2)[:, None] * beta
+        self.g_const = h * p1 * (v_inv @ np.concatenate([np.zeros(n), m_inv @ m.gravity]))
+        self.C = block_diag(Pn, Pn)
+        self.H = self.C @ self.V
+        self.W = np.real(self.H @ self.G_end)
+        self.v_inv = v_inv
+        self.Y = np.zeros(2 * n, complex)
+        if m.unbalance_row is not None and m.unbalance_magnitude != 0.0:
+            rows = m.P[m.unbalance_row:m.unbalance_row + 2]
+            b_u = np.vstack([np.zeros((n, 2)), m_inv @ rows.T]) @ np.array([1.0, -1.0j])
+            self.Y = np.linalg.solve(1j * m.spin * np.eye(2 * n) - A, b_u) * m.unbalance_magnitude * m.spin ** 2
+        self.newton_iterations = 0
+
+    def _phasor(self, t: float) -> complex:
+        return np.exp(1j * (self.model.spin * t + self.model.unbalance_phase))
+
+    def _law(self, y: np.ndarray) -> np.ndarray:
+        nc = len(y) // 2
+        return self.model.contact_vector(y[:nc], y[nc:]) + self.model.shift * y[:nc]
+
+    def _jacobian(self, y: np.ndarray) -> np.ndarray:
+        """∂F̃/∂y (n_c × 2 n_c) by central differences, x and y DoFs of u, then of w, at once."""
+        nc = len(y) // 2
+        jac = np.zeros((nc, 2 * nc))
+        for kind in (0, 1):
+            for parity in (0, 1):
+                d = np.zeros(2 * nc)
+                idx = kind * nc + np.arange(parity, nc, 2)
+                d[idx] = (1e-10 * (1.0 + 1e3 * np.abs(y[idx]))) if kind == 0 else 1e-8 * (1.0 + np.abs(y[idx]))
+                slope = (self._law(y + d) - self._law(y - d))
+                for k in range(parity, nc, 2):
+                    block = k - k % 2
+                    jac[block:block + 2, kind * nc + k] = slope[block:block + 2] / (2 * d[kind * nc + k])
+        return jac
+
+    def initial(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[Any, ...]:
+        x = np.concatenate([q, v])
+        xi = self.v_inv @ (x - np.real(self.Y * self._phasor(t)))
+        f = self._law(self.C @ x)
+        return q, v, xi, f, bool(np.any(self.model.contact_vector(self.Pn @ q, self.Pn @ v)))
+
+    def step(self, state: tuple[Any, ...], t_end: float) -> tuple[Any, ...]:
+        m, n = self.model, self.n
+        _, _, xi, f0, touching = state
+        nc = len(f0)
+        xi_pred = self.E * xi + self.g_const + self.G_start @ f0
+        y_pred = np.real(self.H @ xi_pred) + np.real(self.C @ self.Y * self._phasor(t_end))
+        if touching:
+            f = f0.copy()
+        else:
+            f = np.linalg.solve(np.eye(nc) - m.shift * self.W[:nc], m.shift * y_pred[:nc])
+        y = y_pred + self.W @ f
+        contact = m.contact_vector(y[:nc], y[nc:])
+        if touching or contact.any():
+            for iteration in range(1, m.max_newton_iterations + 1):
+                r = f - contact - m.shift * y[:nc]
+                delta = np.linalg.solve(np.eye(nc) - self._jacobian(y) @ self.W, -r)
+                f = f + delta
+                y = y_pred + self.W @ f
+                contact = m.contact_vector(y[:nc], y[nc:])
+                self.newton_iterations += 1
+                if np.abs(self.W[:nc] @ delta).max() < m.newton_tolerance:
+                    break
+            else:
+                raise CrosscheckError(f"modal contact iteration did not converge at t = {t_end:.9f} s")
+            f = contact + m.shift * y[:nc]
+        xi = xi_pred + self.G_end @ f
+        x = np.real(self.V @ xi) + np.real(self.Y * self._phasor(t_end))
+        if not np.all(np.isfinite(x)):
+            raise CrosscheckError(f"non-finite state at t = {t_end:.9f} s")
+        return x[:n], x[n:], xi, f, bool(contact.any())
+
+
+class _HhtStepper:
+    """_Hht with the state-tuple interface of _Modal."""
+
+    def __init__(self, model: ReducedModel, h: float):
+        self.hht = _Hht(model, h)
+        self.Pn = self.hht.Pn
+
+    @property
+    def newton_iterations(self) -> int:
+        return self.hht.newton_iterations
+
+    def initial(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[Any, ...]:
+        return self.hht.initial(q, v, t)
+
+    def step(self, state: tuple[Any, ...], t_end: float) -> tuple[Any, ...]:
+        return self.hht.step(*state, t_end)
+
+
+# --------------------------------------------------------------------------------------------
 # Simulation with recording and statistics
 # --------------------------------------------------------------------------------------------
 
@@ -355,11 +509,12 @@ def simulate(model: ReducedModel, periods: int) -> dict[str, Any]:
     started = _time.perf_counter()
     n_sub = model.substeps
     h = model.control_period / n_sub
-    hht = _Hht(model, h)
-    Pn = hht.Pn
+    stepper = _Modal(model, h) if model.integrator == "modal" else _HhtStepper(model, h)
+    Pn = stepper.Pn
     n_tdb = len(model.tdb)
     t = model.t0
-    q, v, a, memory = hht.initial(model.q0.copy(), model.v0.copy(), t)
+    state = stepper.initial(model.q0.copy(), model.v0.copy(), t)
+    q, v = state[0], state[1]
 
     rec: dict[str, list[Any]] = {k: [] for k in ("time_s", "tdb_x_m", "tdb_y_m", "tdb_fx_n", "tdb_fy_n",
                                                    "tdb_penetration_m")}
@@ -385,7 +540,8 @@ def simulate(model: ReducedModel, periods: int) -> dict[str, Any]:
         t_start = t
         for k in range(1, n_sub + 1):
             t_end = t_start + k * h
-            q, v, a, memory = hht.step(q, v, a, memory, t_end)
+            state = stepper.step(state, t_end)
+            q, v = state[0], state[1]
             t = t_end
             f = forces_now()
             magnitude = np.hypot(f["fx"], f["fy"])
@@ -400,7 +556,7 @@ def simulate(model: ReducedModel, periods: int) -> dict[str, Any]:
         sample(f)
     out: dict[str, Any] = {k: np.array(val) for k, val in rec.items()}
     out.update(peak_force_n=peak, peak_fx_n=peak_fx, peak_fy_n=peak_fy, impacts=impacts, tdb_names=model.tdb.names,
-               steps=periods * n_sub, newton_iterations=hht.newton_iterations,
+               steps=periods * n_sub, newton_iterations=stepper.newton_iterations,
                wall_time_s=_time.perf_counter() - started)
     return out
 
@@ -410,26 +566,27 @@ def simulate(model: ReducedModel, periods: int) -> dict[str, Any]:
 # --------------------------------------------------------------------------------------------
 
 def _drop_simulation(rotor: Any, speed_hz: float, unbalance_gmm: float, phase_deg: float,
-                     substeps: int | None, modes: int | None) -> Any:
+                     substeps: int | None, modes: int | None, integrator: str = "hht") -> Any:
     """The Rust simulation of the drop at t = 0: levitated on static currents, power cut."""
     from rotor_gym.simulation import Simulation
 
     sim = Simulation(rotor, float(speed_hz), "reduced", modes=modes, substeps=substeps,
-                     unbalance_gmm=float(unbalance_gmm), phase_deg=float(phase_deg))
+                     unbalance_gmm=float(unbalance_gmm), phase_deg=float(phase_deg), integrator=integrator)
     sim.levitate_static()
     sim.fault = "power_loss"
     return sim
 
 
 def drop_scenario(rotor: Any, speed_hz: float, unbalance_gmm: float, phase_deg: float, duration: float,
-                  substeps: int | None = None, modes: int | None = None) -> dict[str, Any]:
-    """The drop of :func:`rotor_gym.drop` (reduced model) integrated by :func:`simulate`.
+                  substeps: int | None = None, modes: int | None = None, integrator: str = "hht") -> dict[str, Any]:
+    """The drop of :func:`rotor_gym.drop` (reduced model, ``integrator`` "hht" or "modal")
+    integrated by :func:`simulate` with the same method.
 
     The Rust core only supplies the linear model and the levitated initial state (``setup_time_s``);
     ``wall_time_s`` is the NumPy integration alone. Same keys as :func:`simulate`.
     """
     started = _time.perf_counter()
-    sim = _drop_simulation(rotor, speed_hz, unbalance_gmm, phase_deg, substeps, modes)
+    sim = _drop_simulation(rotor, speed_hz, unbalance_gmm, phase_deg, substeps, modes, integrator)
     model = from_simulation(sim)
     setup = _time.perf_counter() - started
     periods = max(1, round(duration / model.control_period))

@@ -47,12 +47,24 @@ CASES = {
 }
 
 
+#: The same drops with the modal contact integrator (RotorDrop-v1; rust/rotor-core/src/sim/
+#: modal_step.rs), re-implemented independently in ``crosscheck._Modal`` (complex
+#: diagonalisation, full Newton with central differences). Measured on the dev machine: 50 Hz,
+#: 60 ms: max |Δx|, |Δy| 9.4e-13 m, max |ΔF| 5.0e-4 N, peaks within 2.0e-5 N; 150 Hz, 500 g mm,
+#: 20 ms: 1.1e-14 m, 9.8e-7 N, peaks within 2.1e-7 N (closer than HHT's: no explicit S⁻¹).
+#: Tolerances ≈ 10x (NumPy's BLAS rounds differently on other machines).
+MODAL_CASES = {
+    "50hz": dict(CASES["50hz"], x_tol=1e-11, f_tol=0.005),
+    "150hz_500gmm": dict(CASES["150hz_500gmm"], x_tol=1e-12, f_tol=5e-5),
+}
+
+
 @functools.lru_cache(maxsize=None)
-def _run(case: str) -> tuple[dict, rg.DropResult]:
+def _run(case: str, integrator: str = "hht") -> tuple[dict, rg.DropResult]:
     c = CASES[case]
     rotor = rg.Rotor.preset("paper")
-    numpy_out = cc.drop_scenario(rotor, c["speed_hz"], c["unbalance_gmm"], 0.0, c["duration"])
-    rust = rg.drop(rotor, c["speed_hz"], c["unbalance_gmm"], 0.0, duration=c["duration"])
+    numpy_out = cc.drop_scenario(rotor, c["speed_hz"], c["unbalance_gmm"], 0.0, c["duration"], integrator=integrator)
+    rust = rg.drop(rotor, c["speed_hz"], c["unbalance_gmm"], 0.0, duration=c["duration"], integrator=integrator)
     return numpy_out, rust
 
 
@@ -107,10 +119,10 @@ def test_tdb_force_law_closed_form(paper):
     assert mu[k] == pytest.approx(0.195584, abs=1e-5) and v[k] / 0.01 == pytest.approx(0.734, abs=0.01)
 
 
-@pytest.mark.parametrize("case", list(CASES))
-def test_drop_trajectory_matches_rust(case):
-    c = CASES[case]
-    numpy_out, rust = _run(case)
+@pytest.mark.parametrize("integrator, case", [("hht", k) for k in CASES] + [("modal", k) for k in MODAL_CASES])
+def test_drop_trajectory_matches_rust(integrator, case):
+    c = (CASES if integrator == "hht" else MODAL_CASES)[case]
+    numpy_out, rust = _run(case, integrator)
     tr = rust.trace
     assert rust.diverged is None
     assert rust.steps == numpy_out["steps"]  # no bisected step in Rust: same fixed steps
@@ -122,7 +134,7 @@ def test_drop_trajectory_matches_rust(case):
     rust_impacts = [rust.tdb[n]["impacts_over_10kn"] for n in names]
     peak_diff = {k: np.abs(numpy_out[k] - np.array([rust.tdb[n][k] for n in names])).max()
                  for k in ("peak_force_n", "peak_fx_n", "peak_fy_n")}
-    print(f"{case}: max |dx| {dx:.2e} m, max |dF| {df:.2e} N, peak differences (N) "
+    print(f"{integrator} {case}: max |dx| {dx:.2e} m, max |dF| {df:.2e} N, peak differences (N) "
           + ", ".join(f"{k} {v:.1e}" for k, v in peak_diff.items())
           + f" (max peak {rust_peak.max():.0f} N), impacts {numpy_out['impacts'].tolist()} vs {rust_impacts}, "
           f"NumPy {1e6 * numpy_out['wall_time_s'] / numpy_out['steps']:.0f} us/step")

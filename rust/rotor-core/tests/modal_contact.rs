@@ -15,7 +15,7 @@ fn modal(base: &SimOptions) -> SimOptions {
 }
 
 /// 50 Hz drop, first 60 ms (where the reference's impact count is converged). Measured (peak
-/// per TDB vs full at 1e-11 m): −4.0e-4 (CD1), −4.5e-5 (CD2), +5.9e-4 (ES) — HHT's −4.2e-4,
+/// per TDB vs full at 1e-11 m): −4.3e-4 (CD1), −3.8e-5 (CD2), +5.9e-4 (ES) — HHT's −4.2e-4,
 /// −3.8e-5, +5.1e-4: both are the reduction's error, not the integrator's.
 #[test]
 fn modal_integrator_matches_the_full_model_on_the_50_hz_drop() {

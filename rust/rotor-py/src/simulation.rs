@@ -217,6 +217,10 @@ impl PySimulation {
                 ModelKind::Full { .. } => 0,
             };
             d.set_item("substeps", substeps)?;
+            d.set_item("integrator", match s.options().integrator {
+                rotor_core::sim::options::Integrator::Hht => "hht",
+                rotor_core::sim::options::Integrator::Modal => "modal",
+            })?;
             Ok(())
         })??;
         Ok(d)

@@ -4,7 +4,7 @@
 //! Rigid-body modes (|λ| at round-off level) and overdamped modes (real λ) are reported apart
 //! from the oscillating modes.
 
-mod balance;
+pub(crate) mod balance;
 mod banded;
 mod campbell;
 mod damped;

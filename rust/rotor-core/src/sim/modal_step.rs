@@ -50,8 +50,8 @@ use nalgebra::{Complex, DMatrix, DVector};
 
 /// Rigid translation frequency of the free rotor on the shift springs (Hz).
 pub const SHIFT_HZ: f64 = 20.0;
-/// Largest accepted condition number of the modal basis T (1-norm estimate ‖T‖ ‖T⁻¹‖).
-pub const MAX_CONDITION: f64 = 1e9;
+/// Largest accepted condition number of the (scaled) modal basis T̂ (1-norm, ‖T̂‖ ‖T̂⁻¹‖).
+pub const MAX_CONDITION: f64 = 1e8;
 
 type C64 = Complex<f64>;
 
@@ -159,7 +159,18 @@ impl ModalStepper {
         a.view_mut((0, n), (n, n)).fill_with_identity();
         a.view_mut((n, 0), (n, n)).copy_from(&(-(&mass_inv * &k_shift)));
         a.view_mut((n, n), (n, n)).copy_from(&(-(&mass_inv * m.damping)));
-        let (values, vectors) = crate::modal::eigen::eigen_real(crate::modal::to_faer(&a).as_ref(), "modal contact integrator")?;
+        // Balanced first (faer does not, LAPACK's dgeev does): without it the eigenvectors of
+        // the fast modes are inaccurate and T⁻¹ A T is not block-diagonal to working precision,
+        // a systematic (step-independent) error of ~2e-6 of the motion (measured against the
+        // NumPy/SciPy cross-check, rotor_gym/crosscheck.py).
+        let mut balanced = a.clone();
+        let scaling = crate::modal::balance::balance(&mut balanced);
+        let (values, mut vectors) = crate::modal::eigen::eigen_real(crate::modal::to_faer(&balanced).as_ref(), "modal contact integrator")?;
+        for (i, &d) in scaling.iter().enumerate() {
+            for j in 0..dim {
+                vectors[(i, j)] *= d;
+            }
+        }
         // Real block basis: columns [a, b] of each pair a ± ib (Im λ > 0 first), a for real λ.
         let mut t = DMatrix::zeros(dim, dim);
         let mut blocks = Vec::new();
@@ -185,8 +196,17 @@ impl ModalStepper {
                 j += 1;
             }
         }
-        // Unit-norm blocks help the conditioning of T⁻¹ (one factor for both columns of a
-        // pair, which keeps its block [[σ, ω], [−ω, σ]]).
+        // Conditioning: the eigenvectors [φ; λφ] of modes from ~100 to ~1e5 rad/s make T badly
+        // scaled (cond ≈ 2e6 for the paper rotor). In the scaled state x̂ = [q; q̇/ω_s] with
+        // ω_s = √(|λ|_max |λ|_min) and unit-norm blocks (one factor for both columns of a pair,
+        // which keeps its block [[σ, ω], [−ω, σ]]) it is ≈ 1e3; T and T⁻¹ are formed from the
+        // scaled basis: T = S⁻¹ T̂, T⁻¹ = T̂⁻¹ S, S = diag(1, 1/ω_s).
+        let magnitudes: Vec<f64> = lambdas.iter().map(|l| l.norm()).filter(|&m| m > 0.0).collect();
+        let omega_s = match (magnitudes.iter().cloned().fold(f64::INFINITY, f64::min), magnitudes.iter().cloned().fold(0.0, f64::max)) {
+            (lo, hi) if lo.is_finite() && hi > 0.0 => (lo * hi).sqrt(),
+            _ => 1.0,
+        };
+        t.rows_mut(n, n).unscale_mut(omega_s);
         for &(j, pair) in &blocks {
             let cols = if pair { 2 } else { 1 };
             let s = t.columns(j, cols).norm();
@@ -194,12 +214,14 @@ impl ModalStepper {
                 t.columns_mut(j, cols).unscale_mut(s);
             }
         }
-        let Some(t_inv) = t.clone().lu().try_inverse() else { return Ok(None) };
+        let Some(mut t_inv) = t.clone().lu().try_inverse() else { return Ok(None) };
         let norm1 = |x: &DMatrix<f64>| x.column_iter().map(|c| c.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
         let condition = norm1(&t) * norm1(&t_inv);
         if !(condition.is_finite() && condition < MAX_CONDITION) {
             return Ok(None);
         }
+        t.rows_mut(n, n).scale_mut(omega_s);
+        t_inv.columns_mut(n, n).unscale_mut(omega_s);
         // Inputs in x-space: [0; M⁻¹ Bᵀ] for each input column.
         let x_input = |rows: &DMatrix<f64>| -> DMatrix<f64> {
             let mut b = DMatrix::zeros(dim, rows.nrows());
@@ -422,6 +444,14 @@ impl ModalStepper {
     /// update moves the contact displacements by less than `tol` (m); the solution does not
     /// depend on the iteration matrix beyond that.
     pub fn end_force(&self, y_pred: &DVector<f64>, guess: Option<&DVector<f64>>, forces: &dyn super::hht::LocalForces, tol: f64, max_it: usize, ws: &mut ContactWork) -> Option<usize> {
+        // Chord iteration first; if it fails (a grazing touch at the law's kink), exact Newton
+        // (the matrix rebuilt at every iterate) from the same start.
+        self.iterate(y_pred, guess, forces, tol, max_it, ws, false).or_else(|| self.iterate(y_pred, guess, forces, tol, max_it, ws, true))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn iterate(&self, y_pred: &DVector<f64>, guess: Option<&DVector<f64>>, forces: &dyn super::hht::LocalForces, tol: f64, max_it: usize,
+               ws: &mut ContactWork, exact: bool) -> Option<usize> {
         let n_c = self.n_c;
         let eval = |y: &DVector<f64>, out: &mut DVector<f64>| {
             let (u, w) = (y.rows(0, n_c), y.rows(n_c, n_c));
@@ -439,7 +469,7 @@ impl ModalStepper {
             return Some(0);
         }
         let mut last_move = f64::INFINITY;
-        let mut refresh = ws.lu.is_none();
+        let mut refresh = exact || ws.lu.is_none();
         for it in 1..=max_it {
             // r = F̃ − F_c(y) − s u.
             ws.r.copy_from(&ws.f);
@@ -467,32 +497,38 @@ impl ModalStepper {
                 ws.f.axpy(self.shift, &ws.y.rows(0, n_c), 1.0);
                 return ws.fc.iter().all(|v| v.is_finite()).then_some(it);
             }
-            refresh = !(moved < 0.25 * last_move);
+            refresh = exact || !(moved < 0.25 * last_move);
             last_move = moved;
         }
         None
     }
 
-    /// The iteration matrix I − (∂F̃/∂y) W at `ws.y` (forces `ws.fc` there), factorised.
+    /// The iteration matrix I − (∂F̃/∂y) W at `ws.y`, factorised. ∂F/∂y by central
+    /// differences (steps 1e-10 (1 + 1e3 |u|) m and 1e-8 (1 + |w|) m/s, small against the
+    /// law's features except the picometre-wide onset switch, where the chord may fail and the
+    /// exact pass takes over); the law is block-diagonal per TDB, so perturbing every x (then
+    /// every y) DoF of u (then of w) at once gives all 2 × 4 blocks in eight evaluations.
     fn factorise(&self, forces: &dyn super::hht::LocalForces, ws: &mut ContactWork) {
         let n_c = self.n_c;
         ws.jac.fill(0.0);
         for kind in 0..2 {
             for parity in 0..2 {
-                ws.yp.copy_from(&ws.y);
-                for j in (parity..n_c).step_by(2) {
-                    let k = kind * n_c + j;
-                    let d = if kind == 0 { 1e-9 * (1.0 + ws.y[k].abs() * 1e3) } else { 1e-7 * (1.0 + ws.y[k].abs()) };
-                    ws.yp[k] += d;
-                }
-                let (u, w) = (ws.yp.rows(0, n_c), ws.yp.rows(n_c, n_c));
-                forces.nonlinear(u.as_slice(), w.as_slice(), ws.fp.as_mut_slice());
-                for j in (parity..n_c).step_by(2) {
-                    let k = kind * n_c + j;
-                    let d = ws.yp[k] - ws.y[k];
-                    let block = j - j % 2;
-                    for i in block..(block + 2).min(n_c) {
-                        ws.jac[(i, k)] = (ws.fp[i] - ws.fc[i]) / d;
+                let step = |y: f64| if kind == 0 { 1e-10 * (1.0 + y.abs() * 1e3) } else { 1e-8 * (1.0 + y.abs()) };
+                for sign in [1.0, -1.0] {
+                    ws.yp.copy_from(&ws.y);
+                    for j in (parity..n_c).step_by(2) {
+                        let k = kind * n_c + j;
+                        ws.yp[k] += sign * step(ws.y[k]);
+                    }
+                    let (u, w) = (ws.yp.rows(0, n_c), ws.yp.rows(n_c, n_c));
+                    forces.nonlinear(u.as_slice(), w.as_slice(), ws.fp.as_mut_slice());
+                    for j in (parity..n_c).step_by(2) {
+                        let k = kind * n_c + j;
+                        let d = 2.0 * step(ws.y[k]);
+                        let block = j - j % 2;
+                        for i in block..(block + 2).min(n_c) {
+                            ws.jac[(i, k)] += sign * ws.fp[i] / d;
+                        }
                     }
                 }
             }
