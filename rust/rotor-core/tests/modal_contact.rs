@@ -144,14 +144,16 @@ fn modal_snapshot_continues_bitwise_when_powered() {
 /// Building the map twice (with other allocations in between) gives the same bits.
 #[test]
 fn modal_map_builds_are_deterministic() {
+    use rotor_core::sim::free_flight::FreeFlightModel;
     use rotor_core::sim::modal_step::{ModalModel, ModalStepper};
     let rotor = presets::load("paper").unwrap();
     let sim = Simulation::new(&rotor, SimOptions { spin: 2.0 * PI * 133.0, ..SimOptions::default() }).unwrap();
     let st = sim.structure();
     let build = || {
-        let model = ModalModel { mass: &st.mass, damping: sim.damping(), stiffness: sim.current_stiffness(), gravity: &st.gravity,
-            contact_rows: st.local.rows(0, 6).into_owned(), amb_force_rows: st.local.rows(6, 6).into_owned(),
-            unbalance_rows: None, shift: 0.0, spin: 2.0 * PI * 133.0 };
+        let linear = FreeFlightModel { mass: &st.mass, damping: sim.damping(), stiffness: sim.current_stiffness(), gravity: &st.gravity,
+            amb_force_rows: st.local.rows(6, 6).into_owned(), unbalance_rows: None, p_tdb: st.local.rows(0, 6).into_owned(),
+            clearance: vec![1e-3; 3] };
+        let model = ModalModel { linear, shift: 0.0, spin: 2.0 * PI * 133.0 };
         ModalStepper::new(&model, 1e-5).unwrap().unwrap()
     };
     let a = build();

@@ -69,11 +69,13 @@ pub struct FreeFlight {
     end: DVector<f64>,
 }
 
-/// What the map needs of the model.
+/// The linear model of a control period: what the free-flight map (and, with the contact rows
+/// in `p_tdb`, the modal contact integrator of [`super::modal_step`]) needs.
 pub struct FreeFlightModel<'a> {
     pub mass: &'a DMatrix<f64>,
+    /// D = C + Ω G.
     pub damping: &'a DMatrix<f64>,
-    /// Stiffness with the AMB negative stiffness (fault mode none).
+    /// Stiffness with the AMB negative stiffness of the fault mode (none, for the map).
     pub stiffness: &'a DMatrix<f64>,
     pub gravity: &'a DVector<f64>,
     /// Rows of P at the AMB actuator DoFs, each already scaled by its k_i (N/A): m × n.

@@ -44,6 +44,7 @@
 //! **Conditioning.** T is refused (the caller falls back to HHT) when its condition number
 //! exceeds [`MAX_CONDITION`] or an eigenvalue is (numerically) defective.
 
+use super::free_flight::FreeFlightModel;
 use super::shared_cache::apportioned;
 use crate::error::RotorError;
 use nalgebra::{Complex, DMatrix, DVector};
@@ -57,18 +58,10 @@ type C64 = Complex<f64>;
 
 /// What the stepper needs of the model at one spin speed and fault mode.
 pub struct ModalModel<'a> {
-    pub mass: &'a DMatrix<f64>,
-    /// D = C + Ω G.
-    pub damping: &'a DMatrix<f64>,
-    /// K with the AMB negative stiffness of the fault mode.
-    pub stiffness: &'a DMatrix<f64>,
-    pub gravity: &'a DVector<f64>,
-    /// Rows of P at the contact (TDB) DoFs: n_c × n.
-    pub contact_rows: DMatrix<f64>,
-    /// Rows of P at the AMB actuator DoFs scaled by k_i (N/A): m × n (0 rows when unpowered).
-    pub amb_force_rows: DMatrix<f64>,
-    /// Rows of P at the unbalance DoFs (2 × n), if any.
-    pub unbalance_rows: Option<DMatrix<f64>>,
+    /// The linear model (M, D = C + Ω G, K of the fault mode, gravity, the AMB force rows —
+    /// none while unpowered —, the unbalance rows) with `p_tdb` as the contact rows (n_c × n);
+    /// the clearances are not used.
+    pub linear: FreeFlightModel<'a>,
     /// Shift stiffness s per contact DoF (N/m).
     pub shift: f64,
     /// Ω (rad/s) of the unbalance.
@@ -147,18 +140,19 @@ fn phi12(z: C64) -> (C64, C64) {
 impl ModalStepper {
     /// Builds the map for steps of length h; `None` if the eigenbasis is ill-conditioned.
     pub fn new(m: &ModalModel<'_>, h: f64) -> Result<Option<Self>, RotorError> {
-        let n = m.mass.nrows();
-        let n_c = m.contact_rows.nrows();
+        let l = &m.linear;
+        let n = l.mass.nrows();
+        let n_c = l.p_tdb.nrows();
         let dim = 2 * n;
-        let Some(mass_inv) = m.mass.clone().cholesky().map(|c| c.inverse()) else {
+        let Some(mass_inv) = l.mass.clone().cholesky().map(|c| c.inverse()) else {
             return Ok(None);
         };
-        let pc = &m.contact_rows;
-        let k_shift = m.stiffness + pc.transpose() * pc * m.shift;
+        let pc = &l.p_tdb;
+        let k_shift = l.stiffness + pc.transpose() * pc * m.shift;
         let mut a = DMatrix::zeros(dim, dim);
         a.view_mut((0, n), (n, n)).fill_with_identity();
         a.view_mut((n, 0), (n, n)).copy_from(&(-(&mass_inv * &k_shift)));
-        a.view_mut((n, n), (n, n)).copy_from(&(-(&mass_inv * m.damping)));
+        a.view_mut((n, n), (n, n)).copy_from(&(-(&mass_inv * l.damping)));
         // Balanced first (faer does not, LAPACK's dgeev does): without it the eigenvectors of
         // the fast modes are inaccurate and T⁻¹ A T is not block-diagonal to working precision,
         // a systematic (step-independent) error of ~2e-6 of the motion (measured against the
@@ -229,10 +223,10 @@ impl ModalStepper {
             &t_inv * b
         };
         let beta_c = x_input(pc);
-        let mut const_rows = DMatrix::zeros(1 + m.amb_force_rows.nrows(), n);
-        const_rows.row_mut(0).copy_from(&m.gravity.transpose());
-        if m.amb_force_rows.nrows() > 0 {
-            const_rows.rows_mut(1, m.amb_force_rows.nrows()).copy_from(&m.amb_force_rows);
+        let mut const_rows = DMatrix::zeros(1 + l.amb_force_rows.nrows(), n);
+        const_rows.row_mut(0).copy_from(&l.gravity.transpose());
+        if l.amb_force_rows.nrows() > 0 {
+            const_rows.rows_mut(1, l.amb_force_rows.nrows()).copy_from(&l.amb_force_rows);
         }
         let beta_const = x_input(&const_rows);
         let mut rotation = Vec::with_capacity(blocks.len());
@@ -281,7 +275,7 @@ impl ModalStepper {
         };
         let free = i_sw * m.shift;
         // Unbalance: X solves (iΩ − Λ) X = T⁻¹ B_u [1; −i] per block.
-        let (unb_modal, unb_out) = match &m.unbalance_rows {
+        let (unb_modal, unb_out) = match &l.unbalance_rows {
             None => (vec![C64::new(0.0, 0.0); dim], vec![C64::new(0.0, 0.0); 2 * n_c]),
             Some(rows) => {
                 let beta_u = x_input(rows);
@@ -575,8 +569,9 @@ mod tests {
         let kk = DMatrix::from_element(1, 1, k);
         let g = DVector::zeros(1);
         let model = |shift| ModalModel {
-            mass: &m, damping: &d, stiffness: &kk, gravity: &g, contact_rows: DMatrix::from_element(1, 1, 1.0),
-            amb_force_rows: DMatrix::zeros(0, 1), unbalance_rows: None, shift, spin: 0.0,
+            linear: FreeFlightModel { mass: &m, damping: &d, stiffness: &kk, gravity: &g, amb_force_rows: DMatrix::zeros(0, 1),
+                                      unbalance_rows: None, p_tdb: DMatrix::from_element(1, 1, 1.0), clearance: vec![1.0] },
+            shift, spin: 0.0,
         };
         // Free: ζ advanced N steps from x0 vs the analytical damped oscillator.
         let h = 1e-4;

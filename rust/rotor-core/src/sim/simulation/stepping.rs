@@ -231,23 +231,27 @@ impl Simulation {
     }
 
     pub(super) fn build_free_flight(&self) -> Option<FreeFlightMaps> {
+        FreeFlightMaps::new(&self.period_model(FaultMode::None), self.spin, self.options.control_period)
+    }
+
+    /// The linear model of a control period in `fault` at the current D: K of that fault
+    /// mode, and the held currents' force rows (k_i) only while powered (see
+    /// write_external_local); the TDB rows and clearances.
+    fn period_model(&self, fault: FaultMode) -> FreeFlightModel<'_> {
         let shared = &*self.shared;
         let (st, layout) = (&shared.structure, &shared.local);
-        let amb_force_rows = DMatrix::from_fn(self.run.currents.len(), st.n(), |k, j| {
-            st.local[(layout.amb + k, j)] * shared.rotor.ambs[k / 2].current_stiffness
-        });
-        let n_tdb = 2 * shared.rotor.tdbs.len();
-        let model = FreeFlightModel {
+        let channels = if fault == FaultMode::None { self.run.currents.len() } else { 0 };
+        let amb_force_rows = DMatrix::from_fn(channels, st.n(), |k, j| st.local[(layout.amb + k, j)] * shared.rotor.ambs[k / 2].current_stiffness);
+        FreeFlightModel {
             mass: &st.mass,
             damping: self.hht.damping(),
-            stiffness: &shared.stiffness[fault_index(FaultMode::None)],
+            stiffness: &shared.stiffness[fault_index(fault)],
             gravity: &st.gravity,
             amb_force_rows,
             unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
-            p_tdb: st.local.rows(layout.tdb, n_tdb).into_owned(),
+            p_tdb: st.local.rows(layout.tdb, 2 * shared.rotor.tdbs.len()).into_owned(),
             clearance: shared.rotor.tdbs.iter().map(|t| t.clearance).collect(),
-        };
-        FreeFlightMaps::new(&model, self.spin, self.options.control_period)
+        }
     }
 
     /// Integrates this control period with the modal contact map ([`crate::sim::modal_step`],
@@ -299,27 +303,8 @@ impl Simulation {
     }
 
     fn build_modal(&self, h: f64) -> Option<ModalStepper> {
-        let shared = &*self.shared;
-        let (st, layout, rotor) = (&shared.structure, &shared.local, &shared.rotor);
-        let n_tdb = 2 * rotor.tdbs.len();
-        // The held currents act through k_i only while powered (see write_external_local).
-        let amb_force_rows = if self.run.fault == FaultMode::None {
-            DMatrix::from_fn(self.run.currents.len(), st.n(), |k, j| st.local[(layout.amb + k, j)] * rotor.ambs[k / 2].current_stiffness)
-        } else {
-            DMatrix::zeros(0, st.n())
-        };
         let omega = 2.0 * std::f64::consts::PI * crate::sim::modal_step::SHIFT_HZ;
-        let mut model = ModalModel {
-            mass: &st.mass,
-            damping: self.hht.damping(),
-            stiffness: &shared.stiffness[fault_index(self.run.fault)],
-            gravity: &st.gravity,
-            contact_rows: st.local.rows(layout.tdb, n_tdb).into_owned(),
-            amb_force_rows,
-            unbalance_rows: layout.unbalance.map(|o| st.local.rows(o, 2).into_owned()),
-            shift: 0.0,
-            spin: self.spin,
-        };
+        let mut model = ModalModel { linear: self.period_model(self.run.fault), shift: 0.0, spin: self.spin };
         // Powered, the AMB stiffness makes K regular and the linear part is integrated exactly
         // out of contact; without it (or if that basis is ill-conditioned) the shift springs
         // remove the rigid-body modes, at the price of holding s u first-order too.
@@ -328,6 +313,7 @@ impl Simulation {
                 return Some(map);
             }
         }
+        let rotor = &self.shared.rotor;
         model.shift = rotor.total_mass() * omega * omega / rotor.tdbs.len().max(1) as f64;
         ModalStepper::new(&model, h).ok().flatten()
     }
