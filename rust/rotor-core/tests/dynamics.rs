@@ -9,6 +9,7 @@ use rotor_core::forces::loads::{gravity, STANDARD_GRAVITY};
 use rotor_core::model::{RayleighDamping, Unbalance};
 use rotor_core::presets;
 use rotor_core::scenario::drop::run_drop;
+use rotor_core::sim::options::Integrator;
 use rotor_core::sim::hht::HhtParams;
 use rotor_core::sim::{ModelKind, SimOptions, Simulation};
 use rotor_core::RotorError;
@@ -178,26 +179,31 @@ fn reduced_model_matches_full_model_on_the_50_hz_drop() {
     let duration = 0.06;
     let full = run_drop(&rotor, SimOptions { model: ModelKind::FULL, ..base.clone() }, duration).unwrap();
     let tight = run_drop(&rotor, SimOptions { model: ModelKind::Full { tolerance: 1e-11 }, ..base.clone() }, duration).unwrap();
-    let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, ..base }, duration).unwrap();
-    // Reduced (32 modes, 10 substeps) vs full at 1e-11 m, measured: −4.2e-4 (CD1), −3.8e-5 (CD2),
-    // +5.1e-4 (ES); the reference's own error (1e-11 vs 1e-12 m) is −2.8e-5, 2e-8, 3.4e-6; 8 modes
-    // would be off by 6.6e-3, −6.7e-3, −4.8e-3; a 1e-12 change of the speed moves the peaks by
-    // < 4e-9 (not chaotic within 60 ms).
+    // Reduced (32 modes, 10 substeps) vs full at 1e-11 m, measured: HHT −4.2e-4 (CD1), −3.8e-5
+    // (CD2), +5.1e-4 (ES); the modal integrator (RotorDrop-v1) −4.3e-4, −3.8e-5, +5.9e-4: the
+    // reduction's error, not the integrators'. The reference's own error (1e-11 vs 1e-12 m) is
+    // −2.8e-5, 2e-8, 3.4e-6; 8 modes would be off by 6.6e-3, −6.7e-3, −4.8e-3; a 1e-12 change of
+    // the speed moves the peaks by < 4e-9 (not chaotic within 60 ms).
     let tolerances = [1.5e-3, 2e-4, 2e-3];
-    for (((f, t), r), tolerance) in full.tdb.iter().zip(&tight.tdb).zip(&reduced.tdb).zip(tolerances) {
-        eprintln!("{}: full {:.1} N {} impacts (1e-11: {:.1} N, {}), reduced {:.1} N {} impacts", f.name, f.peak_force_n,
-            f.impacts_over_10kn, t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
-        assert_eq!(f.impacts_over_10kn, t.impacts_over_10kn, "{}: the reference count must be converged", f.name);
-        assert!((r.peak_force_n - t.peak_force_n).abs() <= tolerance * t.peak_force_n, "{}: reduced {} N vs full {} N ({:e}, tolerance {tolerance:e})",
-            f.name, r.peak_force_n, t.peak_force_n, r.peak_force_n / t.peak_force_n - 1.0);
-        assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "{}: impacts", f.name);
+    for integrator in [Integrator::Hht, Integrator::Modal] {
+        let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, integrator, ..base.clone() }, duration).unwrap();
+        assert!(reduced.diverged.is_none());
+        for (((f, t), r), tolerance) in full.tdb.iter().zip(&tight.tdb).zip(&reduced.tdb).zip(tolerances) {
+            eprintln!("{integrator:?} {}: full {:.1} N {} impacts (1e-11: {:.1} N, {}), reduced {:.1} N {} impacts", f.name, f.peak_force_n,
+                f.impacts_over_10kn, t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
+            assert_eq!(f.impacts_over_10kn, t.impacts_over_10kn, "{}: the reference count must be converged", f.name);
+            assert!((r.peak_force_n - t.peak_force_n).abs() <= tolerance * t.peak_force_n, "{integrator:?} {}: reduced {} N vs full {} N ({:e}, tolerance {tolerance:e})",
+                f.name, r.peak_force_n, t.peak_force_n, r.peak_force_n / t.peak_force_n - 1.0);
+            assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "{integrator:?} {}: impacts", f.name);
+        }
     }
     assert!(tight.tdb.iter().map(|t| t.impacts_over_10kn).sum::<u32>() >= 10, "the drop must produce impacts above 10 kN");
 }
 
 /// Reduced vs full on the 150 Hz, 500 g mm drop at four unbalance phases, over the first 20 ms:
 /// the first impact of every TDB (19–27 kN at the CD TDBs, 10–11 kN at TDB-ES). Measured (peak
-/// force per TDB, reduced vs full at 1e-11 m): at most 6.2e-4 (phase 180°, CD1), the
+/// force per TDB, reduced vs full at 1e-11 m): at most 6.2e-4 (phase 180°, CD1; the modal
+/// integrator 6.3e-4), the
 /// reference's own error (1e-11 vs 1e-12 m) at most 4.8e-5, impacts equal. Why 20 ms: the second
 /// impacts (21–25 ms) already differ by up to 1.2 % between the models (TDB-ES at phase 0°), and
 /// from ≈ 50 ms on the drop is chaotic: a 1e-12 rad change of the unbalance phase moves peaks by
@@ -210,14 +216,16 @@ fn reduced_model_matches_full_model_on_the_first_impacts_at_150_hz() {
         let base = SimOptions { spin: 2.0 * PI * 150.0, unbalance: Some(unbalance), ..SimOptions::default() };
         let duration = 0.02;
         let tight = run_drop(&rotor, SimOptions { model: ModelKind::Full { tolerance: 1e-11 }, ..base.clone() }, duration).unwrap();
-        let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, ..base }, duration).unwrap();
-        for (t, r) in tight.tdb.iter().zip(&reduced.tdb) {
-            let error = r.peak_force_n / t.peak_force_n - 1.0;
-            eprintln!("150 Hz, phase {phase_deg}°, {}: full {:.1} N {} impacts, reduced {:.1} N {} impacts ({error:e})", t.name,
-                t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
-            assert!(error.abs() < 2e-3, "phase {phase_deg}°, {}: reduced {} N vs full {} N", t.name, r.peak_force_n, t.peak_force_n);
-            assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "phase {phase_deg}°, {}: impacts", t.name);
-            assert!(t.impacts_over_10kn >= 1, "phase {phase_deg}°, {}: the window must contain an impact above 10 kN", t.name);
+        for integrator in [Integrator::Hht, Integrator::Modal] {
+            let reduced = run_drop(&rotor, SimOptions { model: ModelKind::REDUCED, integrator, ..base.clone() }, duration).unwrap();
+            for (t, r) in tight.tdb.iter().zip(&reduced.tdb) {
+                let error = r.peak_force_n / t.peak_force_n - 1.0;
+                eprintln!("{integrator:?} 150 Hz, phase {phase_deg}°, {}: full {:.1} N {} impacts, reduced {:.1} N {} impacts ({error:e})", t.name,
+                    t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
+                assert!(error.abs() < 2e-3, "{integrator:?} phase {phase_deg}°, {}: reduced {} N vs full {} N", t.name, r.peak_force_n, t.peak_force_n);
+                assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "{integrator:?} phase {phase_deg}°, {}: impacts", t.name);
+                assert!(t.impacts_over_10kn >= 1, "phase {phase_deg}°, {}: the window must contain an impact above 10 kN", t.name);
+            }
         }
     }
 }

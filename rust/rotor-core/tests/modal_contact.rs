@@ -1,59 +1,13 @@
-//! The modal contact integrator (`Integrator::Modal`, src/sim/modal_step.rs) against the
-//! full-order reference on the drop cases of tests/dynamics.rs (same windows, same bounds as the
-//! HHT reduced model there), and its snapshot continuation.
+//! The modal contact integrator (`Integrator::Modal`, src/sim/modal_step.rs): exactness out of
+//! contact, snapshot continuation, deterministic builds. Its accuracy against the full-order
+//! model is tested with HHT's on the same drops and bounds in tests/dynamics.rs.
 
 use rotor_core::forces::amb::FaultMode;
 use rotor_core::model::Unbalance;
 use rotor_core::presets;
-use rotor_core::scenario::drop::run_drop;
 use rotor_core::sim::options::Integrator;
 use rotor_core::sim::{ModelKind, SimOptions, Simulation};
 use std::f64::consts::PI;
-
-fn modal(base: &SimOptions) -> SimOptions {
-    SimOptions { model: ModelKind::REDUCED, integrator: Integrator::Modal, ..base.clone() }
-}
-
-/// 50 Hz drop, first 60 ms (where the reference's impact count is converged). Measured (peak
-/// per TDB vs full at 1e-11 m): −4.3e-4 (CD1), −3.8e-5 (CD2), +5.9e-4 (ES) — HHT's −4.2e-4,
-/// −3.8e-5, +5.1e-4: both are the reduction's error, not the integrator's.
-#[test]
-fn modal_integrator_matches_the_full_model_on_the_50_hz_drop() {
-    let rotor = presets::load("paper").unwrap();
-    let base = SimOptions { spin: 2.0 * PI * 50.0, unbalance: None, ..SimOptions::default() };
-    let duration = 0.06;
-    let tight = run_drop(&rotor, SimOptions { model: ModelKind::Full { tolerance: 1e-11 }, ..base.clone() }, duration).unwrap();
-    let m = run_drop(&rotor, modal(&base), duration).unwrap();
-    assert!(m.diverged.is_none());
-    for ((t, r), tolerance) in tight.tdb.iter().zip(&m.tdb).zip([1.5e-3, 2e-4, 2e-3]) {
-        let error = r.peak_force_n / t.peak_force_n - 1.0;
-        eprintln!("{}: full {:.1} N {} impacts, modal {:.1} N {} impacts ({error:e})", t.name, t.peak_force_n, t.impacts_over_10kn, r.peak_force_n, r.impacts_over_10kn);
-        assert!(error.abs() <= tolerance, "{}: modal {} N vs full {} N", t.name, r.peak_force_n, t.peak_force_n);
-        assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "{}: impacts", t.name);
-    }
-    assert!(tight.tdb.iter().map(|t| t.impacts_over_10kn).sum::<u32>() >= 10);
-}
-
-/// 150 Hz, 500 g mm at four phases, first 20 ms (the first impact of every TDB). Measured: at
-/// most 6.3e-4 (phase 180°, CD1), impacts equal.
-#[test]
-fn modal_integrator_matches_the_full_model_on_the_first_impacts_at_150_hz() {
-    let rotor = presets::load("paper").unwrap();
-    for phase_deg in [0.0f64, 90.0, 180.0, 270.0] {
-        let unbalance = Unbalance { node: 75, magnitude: 5e-4, phase: phase_deg.to_radians() };
-        let base = SimOptions { spin: 2.0 * PI * 150.0, unbalance: Some(unbalance), ..SimOptions::default() };
-        let duration = 0.02;
-        let tight = run_drop(&rotor, SimOptions { model: ModelKind::Full { tolerance: 1e-11 }, ..base.clone() }, duration).unwrap();
-        let m = run_drop(&rotor, modal(&base), duration).unwrap();
-        for (t, r) in tight.tdb.iter().zip(&m.tdb) {
-            let error = r.peak_force_n / t.peak_force_n - 1.0;
-            eprintln!("150 Hz, phase {phase_deg}°, {}: full {:.1} N, modal {:.1} N ({error:e}), impacts {} / {}", t.name, t.peak_force_n, r.peak_force_n, t.impacts_over_10kn, r.impacts_over_10kn);
-            assert!(error.abs() < 2e-3, "phase {phase_deg}°, {}: modal {} N vs full {} N", t.name, r.peak_force_n, t.peak_force_n);
-            assert_eq!(r.impacts_over_10kn, t.impacts_over_10kn, "phase {phase_deg}°, {}: impacts", t.name);
-            assert!(t.impacts_over_10kn >= 1);
-        }
-    }
-}
 
 /// Out of contact the modal substeps integrate the linear model exactly: a levitated rotor on
 /// static currents (free-flight map off, so every period takes the modal path) with 300 g mm
