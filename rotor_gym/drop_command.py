@@ -14,6 +14,13 @@ from rotor_gym import cli_checks
 MATPLOTLIB_HINT = "install matplotlib (pip install 'rotor_gym[plot]')"
 
 
+def add_integrator_flag(p: argparse.ArgumentParser) -> None:
+    """``--integrator``: the reduced model's contact-period integrator (drop, dropdown, sweep)."""
+    p.add_argument("--integrator", choices=["hht", "modal"], default="hht",
+                   help="reduced model, contact periods: hht (HHT-alpha substeps; default) or modal (exact exponential "
+                        "substeps in modal coordinates, contact solved on the TDB DoFs; faster, docs/performance.md)")
+
+
 def add_effect_flags(p: argparse.ArgumentParser, finite_float: Callable[[str], float]) -> None:
     """Flags of the physics beyond the paper (issue 20, docs/fidelity.md); all off by default."""
     g = p.add_argument_group("physics beyond the paper (all off by default; docs/fidelity.md)")
@@ -63,6 +70,8 @@ def effects_from_args(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError("--current-bandwidth-hz: only with --amplifier pi")
     if args.rolling_tdb:
         effects["rolling_tdb"] = True
+    if getattr(args, "integrator", "hht") != "hht":
+        effects["integrator"] = args.integrator   # (not an effect, but passed the same way)
     return effects
 
 
@@ -94,9 +103,7 @@ def add_parser(sub: Any, rotor_help: str, finite_float: Callable[[str], float], 
     p.add_argument("--duration", type=finite_float, default=0.5, help="simulated time after the power loss, s (default 0.5)")
     p.add_argument("--model", choices=["reduced", "full"], default="reduced",
                    help="reduced (Craig-Bampton, fixed substeps; default) or full (full-order FE, adaptive)")
-    p.add_argument("--integrator", choices=["hht", "modal"], default="hht",
-                   help="reduced model, contact periods: hht (HHT-alpha substeps; default) or modal (exact exponential "
-                        "substeps in modal coordinates, contact solved on the TDB DoFs; faster, docs/performance.md)")
+    add_integrator_flag(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--plot", metavar="DIR", default=None, help="write orbit and force plots into DIR (needs matplotlib)")
     add_effect_flags(p, finite_float)
@@ -117,7 +124,7 @@ def run(args: argparse.Namespace, missing: type[Exception]) -> int:
         cli_checks.check_output_dir(args.plot, "--plot")
     rotor = Rotor.load(args.rotor)
     result = drop(rotor, speed_hz=args.speed_hz, unbalance_gmm=args.unbalance_gmm, phase_deg=args.phase_deg,
-                  duration=args.duration, model=args.model, integrator=args.integrator, **effects)
+                  duration=args.duration, model=args.model, **effects)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     else:

@@ -51,11 +51,18 @@ def _effect_keys() -> tuple[str, ...]:
 EFFECT_KEYS = _effect_keys()
 
 
+#: Simulation arguments that the dropdown and the sweep pass through besides the effects: the
+#: contact-period integrator ("hht" or "modal", docs/performance.md).
+PASS_THROUGH_KEYS = ("integrator",)
+
+
 def effects_kwargs(effects: dict[str, Any]) -> dict[str, Any]:
-    """The effect keyword arguments that are set (not None), checked by name."""
-    unknown = sorted(set(effects) - set(EFFECT_KEYS))
+    """The effect keyword arguments (and :data:`PASS_THROUGH_KEYS`) that are set (not None),
+    checked by name."""
+    unknown = sorted(set(effects) - set(EFFECT_KEYS) - set(PASS_THROUGH_KEYS))
     if unknown:
-        raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}; physics effects: {', '.join(EFFECT_KEYS)}")
+        raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}; physics effects: {', '.join(EFFECT_KEYS)}; "
+                        f"also: {', '.join(PASS_THROUGH_KEYS)}")
     return {k: v for k, v in effects.items() if v is not None}
 
 

@@ -57,6 +57,7 @@ def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float],
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", metavar="DIR", default=None, help="write orbits.png and forces.png into DIR")
     _ray_arg(p)
+    drop_command.add_integrator_flag(p)
     drop_command.add_effect_flags(p, finite_float)
     p.set_defaults(func=lambda a: _cmd_dropdown(a, missing))
 
@@ -72,6 +73,7 @@ def add_parsers(sub: Any, rotor_help: str, finite_float: Callable[[str], float],
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", metavar="DIR", default=None, help="write sweep.png into DIR")
     _ray_arg(p)
+    drop_command.add_integrator_flag(p)
     drop_command.add_effect_flags(p, finite_float)
     p.set_defaults(func=lambda a: _cmd_sweep(a, missing))
 
