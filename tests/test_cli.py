@@ -216,3 +216,21 @@ def test_python_dash_m(tmp_path):
     )
     assert completed.returncode == 0, completed.stderr
     assert len(json.loads(completed.stdout)["modes"]) == 2
+
+
+def test_drop_integrator_flag_selects_the_modal_integrator(capsys):
+    """``drop --integrator modal`` runs the modal contact integrator (the result equals the API
+    call with integrator="modal" bit for bit, and differs from HHT's in the last digits)."""
+    import rotor_gym as rg
+
+    argv = ["drop", "paper", "--speed-hz", "150", "--unbalance-gmm", "500", "--duration", "0.02", "--json"]
+    code, out, _ = run(capsys, *argv, "--integrator", "modal")
+    assert code == 0
+    cli = json.loads(out)["tdb"]
+    rotor = rg.Rotor.preset("paper")
+    modal = rg.drop(rotor, 150.0, 500.0, 0.0, duration=0.02, integrator="modal").tdb
+    hht = rg.drop(rotor, 150.0, 500.0, 0.0, duration=0.02).tdb
+    assert {k: v["peak_force_n"] for k, v in cli.items()} == {k: v["peak_force_n"] for k, v in modal.items()}
+    assert all(0 < abs(modal[k]["peak_force_n"] / hht[k]["peak_force_n"] - 1) < 2e-3 for k in modal)
+    code, _, err = run(capsys, *argv, "--integrator", "euler")
+    assert code == 2 and "--integrator" in err
