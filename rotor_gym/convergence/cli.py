@@ -35,6 +35,9 @@ def add_parser(sub: Any, missing: type[Exception]) -> None:
                         "sweeps, the growth check and the cost instead of the automatic choice (which is "
                         "still computed and stored in results.json under choice.automatic)")
     p.add_argument("--cache", type=Path, default=None, help="pickle of the runs, reused if present")
+    p.add_argument("--integrator", choices=["hht", "modal"], default="hht",
+                   help="the reduced model's contact-period integrator (default hht; modal: RotorDrop-v1's, "
+                        "docs/performance.md); the full-order reference is the same either way")
     p.set_defaults(func=lambda a: run(a, missing))
 
 
@@ -70,7 +73,8 @@ def run(args: argparse.Namespace, missing: type[Exception]) -> int:
     cfg.choice = tuple(args.choice) if args.choice else None
     out = args.out or (Path(tempfile.mkdtemp(prefix="rotor_gym_convergence_quick_")) if args.quick else DEFAULT_OUT)
     out.mkdir(parents=True, exist_ok=True)
-    runs = Runs(pickle.loads(args.cache.read_bytes()) if args.cache and args.cache.exists() else None)
+    runs = Runs(pickle.loads(args.cache.read_bytes()) if args.cache and args.cache.exists() else None,
+                integrator=args.integrator)
     t0 = time.perf_counter()
     try:
         R = study(cfg, runs)

@@ -13,10 +13,11 @@ from rotor_gym.simulation import simulation_defaults
 from rotor_gym.convergence.settings import TDBS
 
 
-def key_of(speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9):
+def key_of(speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9, integrator="hht"):
     if model == "full":
         return ("full", speed, unb, phase, round(duration, 6), tol)
-    return ("reduced", speed, unb, phase, round(duration, 6), modes, substeps)
+    key = ("reduced", speed, unb, phase, round(duration, 6), modes, substeps)
+    return key if integrator == "hht" else key + (integrator,)
 
 
 def variant_rotor(**tdb):
@@ -34,20 +35,23 @@ def variant_rotor(**tdb):
 class Runs:
     """The paper preset and the cache of every run of one study (keys: `key_of`)."""
 
-    def __init__(self, cache: Optional[dict] = None):
+    def __init__(self, cache: Optional[dict] = None, integrator: str = "hht"):
         self.rotor = rg.Rotor.preset("paper")
         self.cache: dict = {} if cache is None else cache
+        #: The reduced model's contact-period integrator ("hht" or "modal").
+        self.integrator = integrator
 
     def run(self, speed, unb, phase, duration, model, modes=16, substeps=10, tol=1e-9, fresh=False, variant=None):
         """One drop (cached). Returns a dict: tdb metrics, steps, wall time, traces as arrays.
         variant: None (paper preset) or a dict of TDB entries to override (see variant_rotor)."""
-        key = key_of(speed, unb, phase, duration, model, modes, substeps, tol)
+        key = key_of(speed, unb, phase, duration, model, modes, substeps, tol, self.integrator)
         if variant:
             key = key + tuple(sorted(variant.items()))
         if key in self.cache and not fresh:
             return self.cache[key]
         d = rg.drop(variant_rotor(**variant) if variant else self.rotor, speed_hz=speed, unbalance_gmm=unb,
-                    phase_deg=phase, duration=duration, model=model, modes=modes, substeps=substeps, tolerance=tol)
+                    phase_deg=phase, duration=duration, model=model, modes=modes, substeps=substeps, tolerance=tol,
+                    integrator=self.integrator)
         tr = d.trace
         out = {
             "tdb": {k: dict(v) for k, v in d.tdb.items()},
@@ -77,12 +81,12 @@ class Runs:
     def growth(self, speed, unb, phase, duration, modes, substeps) -> dict[str, Any]:
         """The reduced drop through the Simulation API, sampled per control period, with the
         contact state (penetration, sliding velocity, friction, normal force) that drop() does not trace."""
-        key = ("growth", speed, unb, phase, duration, modes, substeps)
+        key = ("growth", speed, unb, phase, duration, modes, substeps, self.integrator)
         if key in self.cache:
             return self.cache[key]
         t0 = time.perf_counter()
         sim = rg.Simulation(self.rotor, speed_hz=speed, model="reduced", modes=modes, substeps=substeps,
-                            unbalance_gmm=unb, phase_deg=phase)
+                            unbalance_gmm=unb, phase_deg=phase, integrator=self.integrator)
         sim.levitate_static()
         sim.fault = "power_loss"
         nodes = [t["node"] for t in self.rotor.tdbs]
