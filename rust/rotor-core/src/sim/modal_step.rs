@@ -38,11 +38,16 @@
 //! currents, the unbalance) are integrated exactly; the only approximation is the first-order
 //! hold of the contact force over a step (second order in h, like HHT-α, but without its
 //! numerical damping of the high modes and period error). Per step: one block rotation (6 n
-//! FLOPs), two 2n × n_c products and one 2n_c × 2n product (≈ 4.5 kFLOP for n = 52, n_c = 6)
-//! against four n × n products of HHT (≈ 22 kFLOP).
+//! FLOPs), one 2n × n_c product (the running prediction carries the last end force,
+//! [`ModalStepper::predict_next`]) and one 2n_c × 2n output product (≈ 4 kFLOP for n = 52,
+//! n_c = 6) against four n × n products of HHT (≈ 22 kFLOP); the contact Newton is a chord
+//! iteration with an exact-Newton retry ([`ModalStepper::end_force`]).
 //!
-//! **Conditioning.** T is refused (the caller falls back to HHT) when its condition number
-//! exceeds [`MAX_CONDITION`] or an eigenvalue is (numerically) defective.
+//! **Conditioning.** A is balanced before its eigen-decomposition (faer does not balance; without
+//! it the fast modes' eigenvectors are inaccurate, a step-independent error of 2e-6 of the
+//! motion found by the NumPy cross-check), and the basis is inverted in the velocity-scaled
+//! state. T is refused (the caller falls back to HHT) when the scaled basis' condition number
+//! exceeds [`MAX_CONDITION`] (a numerically defective eigenvalue) or a map is not finite.
 
 use super::free_flight::FreeFlightModel;
 use super::shared_cache::apportioned;
