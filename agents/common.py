@@ -46,6 +46,10 @@ from typing import Any
 
 import yaml
 
+#: The agents train, compare and publish on RotorDrop-v0 deliberately (the published results'
+#: version; docs/environments.md, "Versions"): Gymnasium's note that v1 exists is not news here.
+warnings.filterwarnings("ignore", message=".*RotorDrop-v0 is out of date", category=DeprecationWarning)
+
 AGENTS_DIR = Path(__file__).resolve().parent
 HYPERPARAMS_DIR = AGENTS_DIR / "hyperparams"
 POLICIES_DIR = AGENTS_DIR / "policies"
@@ -409,7 +413,7 @@ def env_spaces(record: dict[str, Any]) -> tuple[Any, Any]:
     privileged = (record.get("env_config") or {}).get("privileged_obs", False) is True
     with warnings.catch_warnings():
         # Only the spaces are needed (equal in every version): not Gymnasium's note that
-        # RotorDrop-v0 has a newer version.
+        # RotorDrop-v0 has a newer version (a caller's "error" filter would raise it).
         warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
         env = gym.make(env_id, action_mode=mode, privileged_obs=privileged)
     try:
