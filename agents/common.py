@@ -48,6 +48,8 @@ import yaml
 
 #: The agents train, compare and publish on RotorDrop-v0 deliberately (the published results'
 #: version; docs/environments.md, "Versions"): Gymnasium's note that v1 exists is not news here.
+#: (After importing gymnasium, whose own "once" filter would otherwise be in front of this one.)
+import gymnasium  # noqa: E402,F401
 warnings.filterwarnings("ignore", message=".*RotorDrop-v0 is out of date", category=DeprecationWarning)
 
 AGENTS_DIR = Path(__file__).resolve().parent
