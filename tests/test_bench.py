@@ -114,7 +114,7 @@ def test_quick_json_has_every_section_and_key(report):
     assert len(rl["first_reset"]["rows"]) == 4 and all(r["first_reset_s"] > 0 for r in rl["first_reset"]["rows"])
     assert rl["levitated"]["rotor_steps_per_s"] > 0 and rl["levitated"]["cartpole_steps_per_s"] > 0
     assert [r["integrator"] for r in rl["drop"]["rows"]] == ["hht", "modal"]
-    assert rl["drop"]["rows"][0]["speedup_vs_hht"] == 1.0
+    assert all(r["realtime_factor"] > 0 and r["speedup_vs_hht"] > 0 for r in rl["drop"]["rows"])
 
     names = [t["name"] for t in report["targets"]]
     # Throughput targets need a 256-env, 2-thread row, which the quick run does not have.

@@ -204,13 +204,8 @@ impl Simulation {
             self.free_flight = maps.map(|m| Box::new(FreeFlight::from_maps(m)));
             self.free_flight_key = key_spins;
         }
-        let w = match (self.run.unbalance, self.shared.local.unbalance) {
-            (Some(u), Some(_)) => {
-                let (amplitude, angle) = (u.magnitude * spin * spin, self.unbalance_angle(&u, self.run.time).0);
-                [amplitude * angle.cos(), amplitude * angle.sin()]
-            }
-            _ => [0.0, 0.0],
-        };
+        let phasor = self.unbalance_phasor(self.run.time);
+        let w = [phasor.re, phasor.im];
         let Some(map) = self.free_flight.as_mut() else { return false };
         let Some((q, v)) = map.advance(&self.run.state.q, &self.run.state.v, w, &self.run.currents) else { return false };
         let (q, v) = (DVector::from_column_slice(q), DVector::from_column_slice(v));
@@ -335,15 +330,13 @@ impl Simulation {
     fn modal_substeps(&mut self, h: f64, substeps: usize) -> Result<bool, RotorError> {
         let mut mu = self.modal.take().expect("ensure_modal succeeded");
         let result = self.modal_substeps_with(&mut mu, h, substeps);
+        let n = self.shared.structure.n();
+        let end = matches!(result, Ok(true)).then(|| (mu.x.rows(0, n).into_owned(), mu.x.rows(n, n).into_owned()));
         self.modal = Some(mu);
-        let ok = result?;
-        if ok {
-            let n = self.shared.structure.n();
-            let mu = self.modal.as_deref_mut().expect("just put back");
-            let (q, v) = (mu.x.rows(0, n).into_owned(), mu.x.rows(n, n).into_owned());
+        if let Some((q, v)) = end {
             self.set_state(q, v);
         }
-        Ok(ok)
+        result
     }
 
     fn modal_substeps_with(&mut self, mu: &mut ModalUse, h: f64, substeps: usize) -> Result<bool, RotorError> {
