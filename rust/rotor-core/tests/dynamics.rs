@@ -78,9 +78,9 @@ fn undamped_frictionless_drop_conserves_energy() {
     let energy = |sim: &Simulation| {
         let s = sim.structure();
         let (q, v) = sim.generalised_state();
-        let kinetic = 0.5 * (v.transpose() * &s.mass * v)[(0, 0)];
-        let strain = 0.5 * (q.transpose() * &s.stiffness * q)[(0, 0)];
-        let potential = -(s.gravity.transpose() * q)[(0, 0)];
+        let kinetic = 0.5 * (v.transpose() * &s.mass * &v)[(0, 0)];
+        let strain = 0.5 * (q.transpose() * &s.stiffness * &q)[(0, 0)];
+        let potential = -(s.gravity.transpose() * &q)[(0, 0)];
         let contact: f64 = sim
             .tdb_forces()
             .iter()

@@ -210,9 +210,9 @@ fn energy_balance(rolling: bool) -> (f64, f64) {
     let energy = |sim: &Simulation| {
         let s = sim.structure();
         let (q, v) = sim.generalised_state();
-        let kinetic = 0.5 * (v.transpose() * &s.mass * v)[(0, 0)];
-        let strain = 0.5 * (q.transpose() * sim.current_stiffness() * q)[(0, 0)];
-        let potential = -(s.gravity.transpose() * q)[(0, 0)];
+        let kinetic = 0.5 * (v.transpose() * &s.mass * &v)[(0, 0)];
+        let strain = 0.5 * (q.transpose() * sim.current_stiffness() * &q)[(0, 0)];
+        let potential = -(s.gravity.transpose() * &q)[(0, 0)];
         let contact: f64 = sim.tdb_forces().iter().zip(&sim.rotor().tdbs).map(|(f, t)| {
             let r = f.penetration.max(0.0);
             0.5 * t.support_stiffness * r * r + t.contact_stiffness * r.powf(t.contact_exponent + 1.0) / (t.contact_exponent + 1.0)

@@ -107,7 +107,7 @@ fn modal_map_builds_are_deterministic() {
         let linear = FreeFlightModel { mass: &st.mass, damping: sim.damping(), stiffness: sim.current_stiffness(), gravity: &st.gravity,
             amb_force_rows: st.local.rows(6, 6).into_owned(), unbalance_rows: None, p_tdb: st.local.rows(0, 6).into_owned(),
             clearance: vec![1e-3; 3] };
-        let model = ModalModel { linear, shift: 0.0, spin: 2.0 * PI * 133.0 };
+        let model = ModalModel { linear, shift: 0.0, spin: 2.0 * PI * 133.0, sensor_rows: st.local.rows(12, 6).into_owned() };
         ModalStepper::new(&model, 1e-5).unwrap().unwrap()
     };
     let a = build();

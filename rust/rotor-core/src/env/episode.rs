@@ -499,16 +499,15 @@ impl Episode {
     fn fill_record(&mut self, powered: bool) {
         let c = self.clearance;
         let tol = self.config.levitated_tolerance * c;
-        let tdb0 = self.sim.local_dofs().tdb;
-        let u = self.sim.local_displacements();
+        let u = self.sim.tdb_displacements();
         let stats = self.sim.tdb_stats();
         let r = &mut self.run.record;
         let mut contact = false;
         for (k, s) in stats.iter().enumerate() {
             r.peak_forces[k] = s.window_peak;
             contact |= s.window_peak > 0.0;
-            r.tdb_x[k] = u[tdb0 + 2 * k];
-            r.tdb_y[k] = u[tdb0 + 2 * k + 1];
+            r.tdb_x[k] = u[2 * k];
+            r.tdb_y[k] = u[2 * k + 1];
             r.impacts_after_power[k] = if self.run.power_on { s.impacts } else { 0 };
             r.impacts[k] = self.run.impacts_before_power[k] + s.impacts;
         }
@@ -537,7 +536,8 @@ impl Episode {
     }
 
     fn write_obs(&mut self) {
-        let (q, v) = self.sim.generalised_state();
+        // (The state is computed only for the privileged observation: it may be modal.)
+        let state = self.config.privileged_obs.then(|| self.sim.generalised_state());
         let inputs = ObsInputs {
             sensors: &self.run.sensors,
             previous_sensors: &self.run.previous,
@@ -550,7 +550,7 @@ impl Episode {
             time_since_power: self.run.steps_since_power as f64 * self.config.control_period_s,
             control_period: self.config.control_period_s,
             clearance: self.clearance,
-            state: self.config.privileged_obs.then(|| (q.as_slice(), v.as_slice())),
+            state: state.as_ref().map(|(q, v)| (q.as_slice(), v.as_slice())),
         };
         let mut fresh = vec![0.0f32; self.run.obs.len()];
         if observation::write(&inputs, &mut fresh) {

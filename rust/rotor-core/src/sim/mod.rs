@@ -6,6 +6,7 @@ mod equilibrium;
 pub mod free_flight;
 pub mod hht;
 mod linear_model;
+pub mod modal_flight;
 pub mod modal_step;
 pub mod options;
 mod recording;

@@ -71,6 +71,8 @@ pub struct ModalModel<'a> {
     pub shift: f64,
     /// Ω (rad/s) of the unbalance.
     pub spin: f64,
+    /// Rows of P read out at the end of a period in modal coordinates (the sensors; n_s × n).
+    pub sensor_rows: DMatrix<f64>,
 }
 
 /// The exact step map at one (Ω, fault mode, h): immutable, shared by the simulations at that
@@ -105,10 +107,17 @@ pub struct ModalStepper {
     /// X per unit unbalance force amplitude (2n), and H X (2n_c).
     unb_modal: Vec<C64>,
     unb_out: Vec<C64>,
+    /// The eigenvalue of each block (for maps over other step lengths, [`super::modal_flight`]).
+    lambdas: Vec<C64>,
+    /// T⁻¹ [0; M⁻¹ g, M⁻¹ Pₐᵀ k_i] (2n × (1 + m)).
+    beta_const: DMatrix<f64>,
+    /// (P_s [I 0] T)ᵀ (2n × n_s) and P_s [I 0] X: the sensor displacements from ζ.
+    sensor_t: DMatrix<f64>,
+    unb_sensor: Vec<C64>,
 }
 
 /// ζ ← e^{Λh} ζ, block by block.
-fn rotate(blocks: &[(usize, bool)], rotation: &[(f64, f64)], zeta: &mut DVector<f64>) {
+pub(crate) fn rotate(blocks: &[(usize, bool)], rotation: &[(f64, f64)], zeta: &mut DVector<f64>) {
     for (&(j, pair), &(c, s)) in blocks.iter().zip(rotation) {
         if pair {
             // ψ = ζ_j − i ζ_j+1 → (c + is) ψ.
@@ -121,8 +130,22 @@ fn rotate(blocks: &[(usize, bool)], rotation: &[(f64, f64)], zeta: &mut DVector<
     }
 }
 
+/// Applies a complex scalar c to the block input (β_j, β_j+1) of every column of `src`, into
+/// `out`: for a pair the complex coordinate ψ = ζ_j − i ζ_j+1 obeys ψ̇ = λ ψ + (β_j − i β_j+1).
+pub(crate) fn apply_block(out: &mut DMatrix<f64>, src: &DMatrix<f64>, j: usize, pair: bool, c: C64) {
+    for col in 0..src.ncols() {
+        if pair {
+            let v = c * C64::new(src[(j, col)], -src[(j + 1, col)]);
+            out[(j, col)] = v.re;
+            out[(j + 1, col)] = -v.im;
+        } else {
+            out[(j, col)] = (c * src[(j, col)]).re;
+        }
+    }
+}
+
 /// φ₁(z) = (eᶻ − 1)/z and φ₂(z) = (eᶻ − 1 − z)/z², by their Taylor series for small |z|.
-fn phi12(z: C64) -> (C64, C64) {
+pub(crate) fn phi12(z: C64) -> (C64, C64) {
     if z.norm() < 0.5 {
         // φ_k(z) = Σ_j z^j / (j + k)!: 20 terms give full precision for |z| < 0.5.
         let (mut p1, mut p2) = (C64::new(0.0, 0.0), C64::new(0.0, 0.0));
@@ -238,27 +261,14 @@ impl ModalStepper {
         let mut g_start = DMatrix::zeros(dim, n_c);
         let mut g_end = DMatrix::zeros(dim, n_c);
         let mut g_const = DMatrix::zeros(dim, const_rows.nrows());
-        // Apply a complex scalar c to the block input (β_j, β_j+1): for a pair the complex
-        // coordinate ψ = ζ_j − i ζ_j+1 obeys ψ̇ = λ ψ + (β_j − i β_j+1).
-        let apply = |out: &mut DMatrix<f64>, src: &DMatrix<f64>, j: usize, pair: bool, c: C64| {
-            for col in 0..src.ncols() {
-                if pair {
-                    let v = c * C64::new(src[(j, col)], -src[(j + 1, col)]);
-                    out[(j, col)] = v.re;
-                    out[(j + 1, col)] = -v.im;
-                } else {
-                    out[(j, col)] = (c * src[(j, col)]).re;
-                }
-            }
-        };
         for (&(j, pair), &lam) in blocks.iter().zip(&lambdas) {
             let z = lam * h;
             let e = z.exp();
             rotation.push((e.re, e.im));
             let (p1, p2) = phi12(z);
-            apply(&mut g_start, &beta_c, j, pair, (p1 - p2) * h);
-            apply(&mut g_end, &beta_c, j, pair, p2 * h);
-            apply(&mut g_const, &beta_const, j, pair, p1 * h);
+            apply_block(&mut g_start, &beta_c, j, pair, (p1 - p2) * h);
+            apply_block(&mut g_end, &beta_c, j, pair, p2 * h);
+            apply_block(&mut g_const, &beta_const, j, pair, p1 * h);
         }
         let mut h_rows = DMatrix::zeros(2 * n_c, dim);
         h_rows.view_mut((0, 0), (n_c, n)).copy_from(pc);
@@ -304,17 +314,23 @@ impl ModalStepper {
                 (x, y)
             }
         };
+        let sensor = &m.sensor_rows * t.rows(0, n);
+        let unb_sensor = (0..sensor.nrows()).map(|r| (0..dim).map(|c| unb_modal[c] * sensor[(r, c)]).sum()).collect();
+        let sensor_t = sensor.transpose();
         if !(unb_modal.iter().all(|v| v.re.is_finite() && v.im.is_finite()) && g_end.iter().all(|v| v.is_finite())) {
             return Ok(None);
         }
-        Ok(Some(Self { n, n_c, shift: m.shift, t, t_inv, blocks, rotation, g_start, g_end, g_carry, g_const, out_t, w, free, unb_modal, unb_out }))
+        Ok(Some(Self { n, n_c, shift: m.shift, t, t_inv, blocks, rotation, g_start, g_end, g_carry, g_const, out_t, w, free, unb_modal, unb_out,
+                       lambdas, beta_const, sensor_t, unb_sensor }))
     }
 
     /// Heap bytes of the map.
     pub fn heap_bytes(&self, holders: usize) -> usize {
         let f = std::mem::size_of::<f64>();
-        let mats = self.t.len() + self.t_inv.len() + self.g_start.len() + self.g_end.len() + self.g_carry.len() + self.g_const.len() + self.out_t.len() + self.w.len() + self.free.len();
-        apportioned(mats * f + (self.unb_modal.len() + self.unb_out.len()) * 2 * f + self.rotation.len() * 2 * f, holders)
+        let mats = self.t.len() + self.t_inv.len() + self.g_start.len() + self.g_end.len() + self.g_carry.len() + self.g_const.len() + self.out_t.len() + self.w.len() + self.free.len()
+            + self.beta_const.len() + self.sensor_t.len();
+        let complex = self.unb_modal.len() + self.unb_out.len() + self.lambdas.len() + self.unb_sensor.len();
+        apportioned(mats * f + complex * 2 * f + self.rotation.len() * 2 * f, holders)
     }
 
     /// The modal basis T (x = T ζ).
@@ -324,6 +340,28 @@ impl ModalStepper {
 
     pub fn n_contact(&self) -> usize {
         self.n_c
+    }
+
+    /// The blocks of Λ (first coordinate, pair?) and their eigenvalues.
+    pub fn blocks(&self) -> (&[(usize, bool)], &[C64]) {
+        (&self.blocks, &self.lambdas)
+    }
+
+    /// T⁻¹ [0; M⁻¹ g, M⁻¹ Pₐᵀ k_i]: the modal input of gravity and of 1 A per channel.
+    pub fn beta_const(&self) -> &DMatrix<f64> {
+        &self.beta_const
+    }
+
+    /// Hᵀ (2n × 2n_c) and H X: the contact displacements and velocities from ζ.
+    pub fn outputs_t(&self) -> (&DMatrix<f64>, &[C64]) {
+        (&self.out_t, &self.unb_out)
+    }
+
+    /// The sensor displacements P_s q at ζ (and the unbalance phasor a e^{iθ}), into `out`.
+    pub fn sensors(&self, zeta: &DVector<f64>, unbalance: C64, out: &mut [f64]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.sensor_t.column(k).dot(zeta) + (self.unb_sensor[k] * unbalance).re;
+        }
     }
 
     pub fn shift(&self) -> f64 {
@@ -576,7 +614,7 @@ mod tests {
         let model = |shift| ModalModel {
             linear: FreeFlightModel { mass: &m, damping: &d, stiffness: &kk, gravity: &g, amb_force_rows: DMatrix::zeros(0, 1),
                                       unbalance_rows: None, p_tdb: DMatrix::from_element(1, 1, 1.0), clearance: vec![1.0] },
-            shift, spin: 0.0,
+            shift, spin: 0.0, sensor_rows: DMatrix::zeros(0, 1),
         };
         // Free: ζ advanced N steps from x0 vs the analytical damped oscillator.
         let h = 1e-4;

@@ -14,6 +14,7 @@ mod state;
 mod stepping;
 
 use crate::sim::free_flight::{FreeFlight, FreeFlightMaps, FreeFlightModel};
+use crate::sim::modal_flight::{FlightWork, ModalFlight};
 use crate::sim::modal_step::{ContactWork, ModalModel, ModalStepper};
 use crate::sim::options::Integrator;
 use crate::sim::shared_cache::SharedCache;
@@ -33,7 +34,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use std::sync::Arc;
 use model::*;
-pub use state::{EnergyLog, SimSnapshot, SimState, SpinState, TdbStats};
+pub use state::{EnergyLog, ModalState, SimSnapshot, SimState, SpinState, TdbStats};
 
 
 /// A rotor simulation at constant spin (changed between episodes by [`Simulation::restart`]).
@@ -67,6 +68,25 @@ pub struct Simulation {
     modal: Option<Box<ModalUse>>,
     /// Key of a modal map that could not be built (not retried).
     modal_failed: Option<ModalKey>,
+    /// Modal free-flight map in use and its buffers (`integrator = "modal"`).
+    flight: Option<Box<FlightUse>>,
+    /// Key of a modal free-flight map that could not be built (not retried).
+    flight_failed: Option<FlightKey>,
+    /// Noise-free sensor displacements while the state is modal (`run.modal`), else unused.
+    modal_sensors: Vec<f64>,
+}
+
+/// A [`ModalKey`] and the control period's bits: a modal free-flight map.
+pub(super) type FlightKey = (ModalKey, u64);
+
+/// A simulation's use of a [`ModalFlight`]: the shared map plus its own buffers.
+#[derive(Debug, Clone)]
+pub(super) struct FlightUse {
+    pub(super) key: FlightKey,
+    pub(super) map: Arc<ModalFlight>,
+    /// ζ at the start of the period.
+    pub(super) zeta0: DVector<f64>,
+    pub(super) work: FlightWork,
 }
 
 /// (Ω, Ω of D, fault index, h) bits of a modal contact map.
@@ -87,6 +107,12 @@ pub(super) struct ModalUse {
     pub(super) x: DVector<f64>,
     pub(super) x_work: DVector<f64>,
     pub(super) contact: ContactWork,
+}
+
+impl FlightUse {
+    fn heap_bytes(&self) -> usize {
+        self.zeta0.len() * std::mem::size_of::<f64>() + self.work.heap_bytes() + self.map.heap_bytes(Arc::strong_count(&self.map))
+    }
 }
 
 impl ModalUse {
@@ -235,6 +261,7 @@ impl Simulation {
                 amp_state: if has_amplifier { vec![AmplifierState::default(); n_channels] } else { Vec::new() },
                 coil: if has_amplifier { vec![0.0; n_channels] } else { Vec::new() },
                 energy: EnergyLog::default(),
+                modal: None,
             },
             hht,
             f_local: DVector::zeros(n_local),
@@ -249,7 +276,10 @@ impl Simulation {
             free_flight_key: (0, 0),
             modal: None,
             modal_failed: None,
-            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(), spin: spin_model, amplifiers }),
+            flight: None,
+            flight_failed: None,
+            modal_sensors: vec![0.0; 2 * rotor.ambs.len()],
+            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(), modal_flight: SharedCache::default(), spin: spin_model, amplifiers }),
             options,
         };
         sim.set_state(DVector::zeros(n), DVector::zeros(n));
@@ -268,15 +298,19 @@ impl Simulation {
                 self.run.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
             }
         }
-        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH.
-        let delta = self.external_local(self.run.time) - before;
-        self.hht.apply_local_force_jump(&mut self.run.state, &delta);
+        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH
+        // (a modal state has no HHT state: it is rebuilt from the physical one on leaving).
+        if self.run.modal.is_none() {
+            let delta = self.external_local(self.run.time) - before;
+            self.hht.apply_local_force_jump(&mut self.run.state, &delta);
+        }
         Ok(())
     }
 
     /// Switches the AMB fault mode (takes effect immediately).
     pub fn set_fault(&mut self, fault: FaultMode) {
         if fault != self.run.fault {
+            self.sync_state();
             self.run.fault = fault;
             if fault != FaultMode::None {
                 // Power loss or trip: the amplifiers stop driving (coils de-energised); they
@@ -319,7 +353,8 @@ impl Simulation {
         let own_vectors = s.q.len() + s.v.len() + s.a.len() + s.q.len() + s.nonlinear_forces.len()
             + self.f_local.len() + self.tdb_u.len() + self.tdb_w.len() + self.run.currents.len();
         let own = own_vectors * f + self.hht.own_heap_bytes() + self.free_flight.as_ref().map_or(0, |m| m.heap_bytes())
-            + self.modal.as_ref().map_or(0, |m| m.heap_bytes())
+            + self.modal.as_ref().map_or(0, |m| m.heap_bytes()) + self.flight.as_ref().map_or(0, |f| f.heap_bytes())
+            + self.run.modal.as_ref().map_or(0, |m| m.zeta.len() * f) + self.modal_sensors.len() * f
             + self.run.stats.len() * std::mem::size_of::<TdbStats>() + self.last_forces.len() * std::mem::size_of::<TdbForce>();
         let st = &self.shared.structure;
         let structure = st.mass.len() + st.stiffness.len() + st.base_damping.len() + st.gyroscopic.len() + st.gravity.len()
@@ -352,25 +387,43 @@ impl Simulation {
     }
 
     /// Generalised state (q, q̇) — physical DoFs for the full model.
-    pub fn generalised_state(&self) -> (&DVector<f64>, &DVector<f64>) {
-        (&self.run.state.q, &self.run.state.v)
+    pub fn generalised_state(&self) -> (DVector<f64>, DVector<f64>) {
+        self.modal_qv().unwrap_or_else(|| (self.run.state.q.clone(), self.run.state.v.clone()))
     }
 
     /// Physical displacements and velocities of every DoF (reconstructed for the reduced model).
     pub fn physical_state(&self) -> (DVector<f64>, DVector<f64>) {
-        (self.shared.structure.physical(&self.run.state.q), self.shared.structure.physical(&self.run.state.v))
+        let (q, v) = self.generalised_state();
+        (self.shared.structure.physical(&q), self.shared.structure.physical(&v))
     }
 
     /// Displacements at the local DoFs (order of [`LocalDofs`]).
     pub fn local_displacements(&self) -> DVector<f64> {
-        &self.shared.structure.local * &self.run.state.q
+        match self.modal_qv() {
+            Some((q, _)) => &self.shared.structure.local * q,
+            None => &self.shared.structure.local * &self.run.state.q,
+        }
+    }
+
+    /// Displacements of the TDB centres `[TDB₀ x, TDB₀ y, …]` (m).
+    pub fn tdb_displacements(&self) -> Vec<f64> {
+        if self.run.modal.is_some() {
+            // Kept current by every modal period (see `read_modal_outputs`).
+            return self.tdb_u.as_slice().to_vec();
+        }
+        let u = self.local_displacements();
+        u.as_slice()[self.shared.local.tdb..self.shared.local.tdb + self.tdb_u.len()].to_vec()
     }
 
     /// Sensor signals `[S₀ x, S₀ y, S₁ x, …]` (m), with noise if configured.
     pub fn sensors(&mut self) -> Vec<f64> {
-        let u = self.local_displacements();
-        let n = 2 * self.shared.rotor.ambs.len();
-        let mut out: Vec<f64> = (0..n).map(|k| u[self.shared.local.sensor + k]).collect();
+        let mut out: Vec<f64> = if self.run.modal.is_some() {
+            self.modal_sensors.clone()
+        } else {
+            let u = self.local_displacements();
+            let n = 2 * self.shared.rotor.ambs.len();
+            (0..n).map(|k| u[self.shared.local.sensor + k]).collect()
+        };
         if let Some(noise) = self.noise {
             for v in &mut out {
                 *v += noise.sample(&mut self.run.rng);
@@ -381,7 +434,7 @@ impl Simulation {
 
     /// Sensor velocities (m/s), noise-free.
     pub fn sensor_velocities(&self) -> Vec<f64> {
-        let w = &self.shared.structure.local * &self.run.state.v;
+        let w = &self.shared.structure.local * self.generalised_state().1;
         (0..2 * self.shared.rotor.ambs.len()).map(|k| w[self.shared.local.sensor + k]).collect()
     }
 

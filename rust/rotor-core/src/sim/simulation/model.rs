@@ -20,6 +20,8 @@ pub(super) struct SharedModel {
     pub(super) free_flight: SharedCache<(u64, u64, u64), FreeFlightMaps>,
     /// Modal contact maps per [`ModalKey`].
     pub(super) modal: SharedCache<ModalKey, ModalStepper>,
+    /// Modal free-flight maps per [`FlightKey`].
+    pub(super) modal_flight: SharedCache<FlightKey, ModalFlight>,
     /// Spin dynamics, if the speed is a state.
     pub(super) spin: Option<SpinModel>,
     /// Amplifier of each current channel `[AMB₀ x, AMB₀ y, …]` (None: ideal currents).

@@ -103,6 +103,18 @@ pub struct SimState {
     pub(super) coil: Vec<f64>,
     #[serde(default)]
     pub(super) energy: EnergyLog,
+    /// The state in modal coordinates, while the modal integrator carries it from period to
+    /// period (`integrator = "modal"`); `state` is then stale and rebuilt from it on leaving.
+    #[serde(default)]
+    pub(super) modal: Option<ModalState>,
+}
+
+/// The state as modal coordinates ζ of the modal map `key` (see [`crate::sim::modal_step`]):
+/// [q; q̇] = T (ζ + Re(X a e^{iθ(t)})).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ModalState {
+    pub(super) key: ModalKey,
+    pub(super) zeta: DVector<f64>,
 }
 
 /// A [`Simulation`]'s snapshot: its state and the speed it was restarted at. Restoring it into
@@ -118,6 +130,7 @@ pub struct SimSnapshot {
 impl Simulation {
     /// Sets the generalised state (q, q̇) and recomputes the consistent acceleration.
     pub fn set_state(&mut self, q: DVector<f64>, v: DVector<f64>) {
+        self.run.modal = None;
         let f = self.external(self.run.time);
         self.run.state = self.hht.initial_state(q, v, &f, &self.forces());
         self.refresh_tdb_forces();
@@ -145,6 +158,7 @@ impl Simulation {
                 return Err(RotorError::InvalidArgument { name: "unbalance", expected: "an [unbalance] entry in the rotor file naming the node".into(), got: format!("{magnitude} kg m on a rotor without one") });
             }
         };
+        self.run.modal = None; // the state is reset below
         self.options.spin = spin;
         self.spin = spin;
         self.set_hht_spin(spin);
@@ -217,6 +231,12 @@ impl Simulation {
         let matrix_spin = self.matrix_spin();
         self.set_hht_spin(matrix_spin);
         self.set_hht_stiffness(self.run.fault);
+        if let Some(key) = self.run.modal.as_ref().map(|m| m.key) {
+            // The state is modal: attach its map (rebuilt bitwise if no holder has it).
+            if self.attach_modal(key).is_none() {
+                return Err(RotorError::InvalidArgument { name: "snapshot", expected: "a snapshot whose modal map this simulation can build".into(), got: format!("{key:?}") });
+            }
+        }
         self.refresh_tdb_forces();
         Ok(())
     }

@@ -163,12 +163,16 @@ impl Simulation {
             ModelKind::Reduced { substeps, .. } => match self.modal_period(substeps) {
                 Some(result) => result,
                 None => {
+                    self.sync_state();
                     let h = self.options.control_period / substeps as f64;
                     let t0 = self.run.time;
                     (1..=substeps).try_for_each(|k| self.substep(h, t0 + k as f64 * h))
                 }
             },
-            ModelKind::Full { tolerance } => self.adaptive_period(tolerance),
+            ModelKind::Full { tolerance } => {
+                self.sync_state();
+                self.adaptive_period(tolerance)
+            }
         };
         if let Err(e) = result {
             let message = e.to_string();
@@ -189,6 +193,12 @@ impl Simulation {
         {
             return false;
         }
+        if self.options.integrator == Integrator::Modal {
+            if let Some(done) = self.modal_free_period() {
+                return done;
+            }
+        }
+        self.sync_state();
         let (spin, period) = (self.spin, self.options.control_period);
         let matrix_spin = self.matrix_spin();
         let key_spins = (spin.to_bits(), matrix_spin.to_bits());
@@ -223,6 +233,123 @@ impl Simulation {
             self.run.stats[i].update(f, self.options.impact_threshold);
         }
         true
+    }
+
+    /// The levitated period of `integrator = "modal"` on the modal state ([`crate::sim::modal_flight`]):
+    /// `None` where that map does not apply or cannot be built (the dense map is used), else
+    /// whether the period was taken (false: the TDBs may touch; the contact integrator goes on
+    /// from the same modal state).
+    fn modal_free_period(&mut self) -> Option<bool> {
+        let ModelKind::Reduced { substeps, .. } = self.options.model else { return None };
+        if self.has_rolling() {
+            return None;
+        }
+        let period = self.options.control_period;
+        let h = period / substeps as f64;
+        let key = self.modal_key(h);
+        if self.run.modal.as_ref().is_some_and(|m| m.key != key) {
+            self.sync_state();
+        }
+        self.ensure_modal(h)?;
+        self.ensure_flight(key, period)?;
+        let mut fl = self.flight.take().expect("ensure_flight succeeded");
+        let t0 = self.run.time;
+        match &self.run.modal {
+            Some(m) => fl.zeta0.copy_from(&m.zeta),
+            None => {
+                let unbalance = self.unbalance_phasor(t0);
+                fl.map.basis().to_modal(&self.run.state.q, &self.run.state.v, unbalance, &mut fl.zeta0);
+            }
+        }
+        let accepted = fl.map.advance(&fl.zeta0, &self.run.currents, |t| self.unbalance_phasor(t), t0, &mut fl.work);
+        if accepted {
+            match &mut self.run.modal {
+                Some(m) => m.zeta.copy_from(&fl.work.zeta),
+                None => self.run.modal = Some(ModalState { key, zeta: fl.work.zeta.clone() }),
+            }
+        }
+        self.flight = Some(fl);
+        if !accepted {
+            return Some(false);
+        }
+        self.run.time += period;
+        self.run.steps += 1;
+        self.run.free_periods += 1;
+        if let Some(st) = self.run.spin_state.as_mut() {
+            st.angle += self.spin * period; // held speed
+            st.acceleration = 0.0;
+        }
+        self.refresh_tdb_forces();
+        // Zero TDB forces: statistics re-arm exactly as after a step out of contact.
+        for (i, f) in self.last_forces.iter().enumerate() {
+            self.run.stats[i].update(f, self.options.impact_threshold);
+        }
+        Some(true)
+    }
+
+    /// Looks up (or builds) the modal free-flight map for the modal map `key` in use.
+    fn ensure_flight(&mut self, key: ModalKey, period: f64) -> Option<()> {
+        let fkey: FlightKey = (key, period.to_bits());
+        if self.flight.as_ref().is_some_and(|f| f.key == fkey) {
+            return Some(());
+        }
+        if self.flight_failed == Some(fkey) {
+            return None;
+        }
+        let basis = self.modal.as_ref().filter(|m| m.key == key)?.map.clone();
+        let clearance = self.shared.rotor.tdbs.iter().map(|t| t.clearance).collect();
+        let Some(map) = self.shared.modal_flight.get_or_try_build(fkey, || ModalFlight::new(basis, period, clearance)) else {
+            self.flight_failed = Some(fkey);
+            return None;
+        };
+        let dim = 2 * self.shared.structure.n();
+        self.flight = Some(Box::new(FlightUse { key: fkey, map, zeta0: DVector::zeros(dim), work: FlightWork::new(dim, self.tdb_u.len()) }));
+        Some(())
+    }
+
+    /// The key of the modal map at the current speed and fault mode for steps of length h.
+    fn modal_key(&self, h: f64) -> ModalKey {
+        (self.spin.to_bits(), self.matrix_spin().to_bits(), fault_index(self.run.fault) as u64, h.to_bits())
+    }
+
+    /// Attaches the modal map `key` (a restored modal state's); `None` if it cannot be built.
+    pub(super) fn attach_modal(&mut self, key: ModalKey) -> Option<()> {
+        self.ensure_modal(f64::from_bits(key.3))?;
+        let ok = self.modal.as_ref().is_some_and(|m| m.key == key) && self.run.modal.as_ref().is_some_and(|m| m.zeta.len() == 2 * self.shared.structure.n());
+        ok.then_some(())
+    }
+
+    /// (q, q̇) of the modal state, if the state is modal.
+    pub(super) fn modal_qv(&self) -> Option<(DVector<f64>, DVector<f64>)> {
+        let ms = self.run.modal.as_ref()?;
+        let mu = self.modal.as_ref().filter(|m| m.key == ms.key).expect("a modal state keeps its map attached");
+        let dim = ms.zeta.len();
+        let (mut x, mut work) = (DVector::zeros(dim), DVector::zeros(dim));
+        mu.map.from_modal(&ms.zeta, self.unbalance_phasor(self.run.time), &mut x, &mut work);
+        let n = dim / 2;
+        Some((x.rows(0, n).into_owned(), x.rows(n, n).into_owned()))
+    }
+
+    /// Leaves the modal state (if it is): the physical state from ζ, with the HHT state made
+    /// consistent with it.
+    pub(super) fn sync_state(&mut self) {
+        if let Some((q, v)) = self.modal_qv() {
+            self.set_state(q, v);
+        }
+    }
+
+    /// `tdb_u`, `tdb_w` and the sensors from the modal state.
+    fn read_modal_outputs(&mut self) {
+        let unbalance = self.unbalance_phasor(self.run.time);
+        let ms = self.run.modal.as_ref().expect("modal state");
+        let mu = self.modal.as_ref().filter(|m| m.key == ms.key).expect("a modal state keeps its map attached");
+        let (out_t, unb_out) = mu.map.outputs_t();
+        let n_c = self.tdb_u.len();
+        for j in 0..n_c {
+            self.tdb_u[j] = out_t.column(j).dot(&ms.zeta) + (unb_out[j] * unbalance).re;
+            self.tdb_w[j] = out_t.column(n_c + j).dot(&ms.zeta) + (unb_out[n_c + j] * unbalance).re;
+        }
+        mu.map.sensors(&ms.zeta, unbalance, &mut self.modal_sensors);
     }
 
     pub(super) fn build_free_flight(&self) -> Option<FreeFlightMaps> {
@@ -261,6 +388,9 @@ impl Simulation {
             return None;
         }
         let h = self.options.control_period / substeps as f64;
+        if self.run.modal.as_ref().is_some_and(|m| m.key != self.modal_key(h)) {
+            self.sync_state();
+        }
         self.ensure_modal(h)?;
         let saved = self.run.clone();
         match self.modal_substeps(h, substeps) {
@@ -276,7 +406,7 @@ impl Simulation {
 
     /// Looks up (or builds) the modal map at the current speed, fault mode and step h.
     fn ensure_modal(&mut self, h: f64) -> Option<()> {
-        let key: ModalKey = (self.spin.to_bits(), self.matrix_spin().to_bits(), fault_index(self.run.fault) as u64, h.to_bits());
+        let key = self.modal_key(h);
         if self.modal.as_ref().is_some_and(|m| m.key == key) {
             return Some(());
         }
@@ -299,7 +429,8 @@ impl Simulation {
 
     fn build_modal(&self, h: f64) -> Option<ModalStepper> {
         let omega = 2.0 * std::f64::consts::PI * crate::sim::modal_step::SHIFT_HZ;
-        let mut model = ModalModel { linear: self.period_model(self.run.fault), shift: 0.0, spin: self.spin };
+        let sensor_rows = self.shared.structure.local.rows(self.shared.local.sensor, 2 * self.shared.rotor.ambs.len()).into_owned();
+        let mut model = ModalModel { linear: self.period_model(self.run.fault), shift: 0.0, spin: self.spin, sensor_rows };
         // Powered, the AMB stiffness makes K regular and the linear part is integrated exactly
         // out of contact; without it (or if that basis is ill-conditioned) the shift springs
         // remove the rigid-body modes, at the price of holding s u first-order too.
@@ -330,11 +461,22 @@ impl Simulation {
     fn modal_substeps(&mut self, h: f64, substeps: usize) -> Result<bool, RotorError> {
         let mut mu = self.modal.take().expect("ensure_modal succeeded");
         let result = self.modal_substeps_with(&mut mu, h, substeps);
-        let n = self.shared.structure.n();
-        let end = matches!(result, Ok(true)).then(|| (mu.x.rows(0, n).into_owned(), mu.x.rows(n, n).into_owned()));
+        if matches!(result, Ok(true)) {
+            // The state stays modal (no transform back): the next period goes on from ζ.
+            let unbalance = self.unbalance_phasor(self.run.time);
+            mu.map.sensors(&mu.zeta, unbalance, &mut self.modal_sensors);
+            match &mut self.run.modal {
+                Some(m) => {
+                    m.key = mu.key;
+                    m.zeta.copy_from(&mu.zeta);
+                }
+                None => self.run.modal = Some(ModalState { key: mu.key, zeta: mu.zeta.clone() }),
+            }
+        }
         self.modal = Some(mu);
-        if let Some((q, v)) = end {
-            self.set_state(q, v);
+        if matches!(result, Ok(true)) {
+            // The outputs and forces at the end state as a restored snapshot computes them.
+            self.refresh_tdb_forces();
         }
         result
     }
@@ -345,10 +487,16 @@ impl Simulation {
         // A fresh iteration matrix per period: what a period computes depends only on the state
         // at its start, so a restored snapshot continues bitwise.
         mu.contact.forget_iteration_matrix();
-        mu.map.to_modal(&self.run.state.q, &self.run.state.v, self.unbalance_phasor(t0), &mut mu.zeta);
+        match self.run.modal.as_ref().filter(|m| m.key == mu.key) {
+            // Modal already (tdb_u, tdb_w and the forces are current).
+            Some(m) => mu.zeta.copy_from(&m.zeta),
+            None => {
+                mu.map.to_modal(&self.run.state.q, &self.run.state.v, self.unbalance_phasor(t0), &mut mu.zeta);
+                self.read_tdb_state();
+            }
+        }
         mu.map.const_input(&self.run.currents, &mut mu.const_input);
         // F̃ at the start: the contact law's forces at the state, plus s u.
-        self.read_tdb_state();
         for (i, f) in self.last_forces.iter().enumerate() {
             mu.f_start[2 * i] = f.fx;
             mu.f_start[2 * i + 1] = f.fy;
@@ -392,7 +540,6 @@ impl Simulation {
             self.finish_step(h)?;
         }
         mu.map.finish(&mut mu.zeta, &mu.f_start);
-        mu.map.from_modal(&mu.zeta, self.unbalance_phasor(self.run.time), &mut mu.x, &mut mu.x_work);
         Ok(true)
     }
 
@@ -556,7 +703,11 @@ impl Simulation {
     /// [`Simulation::refresh_tdb_forces`] at the end of a step of length h: rolling TDBs also
     /// advance their race speeds (h = 0: at the current race speeds).
     pub(super) fn refresh_tdb_forces_after(&mut self, h: f64) {
-        self.read_tdb_state();
+        if self.run.modal.is_some() {
+            self.read_modal_outputs();
+        } else {
+            self.read_tdb_state();
+        }
         self.tdb_forces_now(h);
     }
 
