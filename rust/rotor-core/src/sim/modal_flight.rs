@@ -49,6 +49,8 @@ pub struct ModalFlight {
     g_const: DMatrix<f64>,
     /// Clearance of each TDB (m).
     clearance: Vec<f64>,
+    /// e^{iΩτ}: the unbalance phasor's turn over a sub-interval.
+    turn: C64,
 }
 
 /// A simulation's buffers for [`ModalFlight::advance`].
@@ -60,11 +62,13 @@ pub struct FlightWork {
     /// TDB displacements at the previous checkpoint (2 per TDB).
     last: Vec<f64>,
     now: Vec<f64>,
+    /// Per TDB: largest radius and largest move so far.
+    largest: Vec<(f64, f64)>,
 }
 
 impl FlightWork {
     pub fn new(dim: usize, n_c: usize) -> Self {
-        Self { zeta: DVector::zeros(dim), c: DVector::zeros(dim), last: vec![0.0; n_c], now: vec![0.0; n_c] }
+        Self { zeta: DVector::zeros(dim), c: DVector::zeros(dim), last: vec![0.0; n_c], now: vec![0.0; n_c], largest: vec![(0.0, 0.0); n_c / 2] }
     }
 
     pub fn heap_bytes(&self) -> usize {
@@ -73,9 +77,10 @@ impl FlightWork {
 }
 
 impl ModalFlight {
-    /// The map over `period` from the (powered, shift-free) contact map `basis`; `None` if that
-    /// map uses shift springs (its ζ would carry the held s u) or a result is not finite.
-    pub fn new(basis: Arc<ModalStepper>, period: f64, clearance: Vec<f64>) -> Option<Self> {
+    /// The map over `period` from the (powered, shift-free) contact map `basis` at the spin
+    /// `spin` (rad/s); `None` if that map uses shift springs (its ζ would carry the held s u) or
+    /// a result is not finite.
+    pub fn new(basis: Arc<ModalStepper>, period: f64, spin: f64, clearance: Vec<f64>) -> Option<Self> {
         if basis.shift() != 0.0 {
             return None;
         }
@@ -91,7 +96,8 @@ impl ModalFlight {
             apply_block(&mut g_const, beta, j, pair, phi12(z).0 * tau);
         }
         let finite = rotation.iter().all(|(c, s)| c.is_finite() && s.is_finite()) && g_const.iter().all(|v| v.is_finite());
-        finite.then_some(Self { basis, period, rotation, g_const, clearance })
+        let turn = C64::new(0.0, spin * tau).exp();
+        finite.then_some(Self { basis, period, rotation, g_const, clearance, turn })
     }
 
     pub fn basis(&self) -> &Arc<ModalStepper> {
@@ -102,13 +108,12 @@ impl ModalFlight {
         self.period
     }
 
-    /// Advances `ws.zeta` (ζ at t₀ on entry) by one period holding `currents`, if the TDB centres
-    /// stay clear (see the module docs); `unbalance(t)` is the phasor a e^{iθ(t)}. Returns false
-    /// if they do not (`ws.zeta` is then spoiled: the caller keeps its own copy of ζ(t₀)).
-    pub fn advance(&self, zeta0: &DVector<f64>, currents: &[f64], unbalance: impl Fn(f64) -> C64, t0: f64, ws: &mut FlightWork) -> bool {
+    /// Sets `ws.zeta` to ζ(t₀ + T) from `zeta0` = ζ(t₀) holding `currents`, if the TDB centres
+    /// stay clear (see the module docs); `unbalance` is the phasor a e^{iθ(t₀)} (turned by
+    /// e^{iΩτ} from checkpoint to checkpoint). Returns false if they do not.
+    pub fn advance(&self, zeta0: &DVector<f64>, currents: &[f64], unbalance: C64, ws: &mut FlightWork) -> bool {
         let (blocks, _) = self.basis.blocks();
         let (out_t, unb_out) = self.basis.outputs_t();
-        let n_tdb = ws.last.len();
         ws.c.copy_from(&self.g_const.column(0));
         for (k, &i) in currents.iter().enumerate().take(self.g_const.ncols() - 1) {
             ws.c.axpy(i, &self.g_const.column(k + 1), 1.0);
@@ -119,28 +124,30 @@ impl ModalFlight {
                 *o = out_t.column(j).dot(zeta) + (unb_out[j] * phasor).re;
             }
         };
-        positions(&ws.zeta, unbalance(t0), &mut ws.last);
-        // Per TDB: largest radius and largest move between consecutive checkpoints.
-        let mut largest = vec![(0.0f64, 0.0f64); n_tdb / 2];
-        for (t, l) in largest.iter_mut().enumerate() {
-            l.0 = ws.last[2 * t].hypot(ws.last[2 * t + 1]);
+        let mut phasor = unbalance;
+        positions(&ws.zeta, phasor, &mut ws.last);
+        // Per TDB: largest radius and largest move between consecutive checkpoints (√ rather
+        // than hypot: the values are displacements, far from overflow, and NaN fails the test).
+        let norm = |x: f64, y: f64| (x * x + y * y).sqrt();
+        for (t, l) in ws.largest.iter_mut().enumerate() {
+            *l = (norm(ws.last[2 * t], ws.last[2 * t + 1]), 0.0);
         }
-        let tau = self.period / CHECKPOINTS as f64;
-        for k in 1..=CHECKPOINTS {
+        for _ in 1..=CHECKPOINTS {
             rotate(blocks, &self.rotation, &mut ws.zeta);
             ws.zeta += &ws.c;
-            positions(&ws.zeta, unbalance(t0 + k as f64 * tau), &mut ws.now);
-            for (t, l) in largest.iter_mut().enumerate() {
+            phasor *= self.turn;
+            positions(&ws.zeta, phasor, &mut ws.now);
+            for (t, l) in ws.largest.iter_mut().enumerate() {
                 let (x, y) = (ws.now[2 * t], ws.now[2 * t + 1]);
-                if !(x.is_finite() && y.is_finite()) {
-                    return false;
-                }
-                l.0 = l.0.max(x.hypot(y));
-                l.1 = l.1.max((x - ws.last[2 * t]).hypot(y - ws.last[2 * t + 1]));
+                l.0 = l.0.max(norm(x, y));
+                l.1 = l.1.max(norm(x - ws.last[2 * t], y - ws.last[2 * t + 1]));
             }
             std::mem::swap(&mut ws.last, &mut ws.now);
         }
-        largest.iter().zip(&self.clearance).all(|(&(radius, step), &c)| radius + step < MARGIN * c) && ws.zeta.iter().all(|v| v.is_finite())
+        // `max` drops NaN: a non-finite position must fail the test explicitly.
+        ws.last.iter().all(|v| v.is_finite())
+            && ws.largest.iter().zip(&self.clearance).all(|(&(radius, step), &c)| radius + step < MARGIN * c)
+            && ws.zeta.iter().all(|v| v.is_finite())
     }
 
     /// Heap bytes apportioned to one of `holders`.
@@ -189,7 +196,7 @@ mod tests {
         };
         let mut dense = FreeFlight::new(&linear, spin, period).unwrap();
         let basis = Arc::new(stepper);
-        let flight = ModalFlight::new(basis.clone(), period, vec![2e-4]).unwrap();
+        let flight = ModalFlight::new(basis.clone(), period, spin, vec![2e-4]).unwrap();
         let amplitude = 1e-3 * spin * spin;
         let phasor = |t: f64| C64::new(amplitude * (spin * t + 0.3).cos(), amplitude * (spin * t + 0.3).sin());
         for (q0, currents, clear) in [(vec![1e-5, -2e-5], vec![0.1, 0.4], true), (vec![1.5e-4, 2e-5], vec![0.0, 0.0], false)] {
@@ -200,7 +207,7 @@ mod tests {
             let mut zeta0 = DVector::zeros(4);
             basis.to_modal(&q, &v, w, &mut zeta0);
             let mut ws = FlightWork::new(4, 2);
-            let accepted = flight.advance(&zeta0, &currents, phasor, t0, &mut ws);
+            let accepted = flight.advance(&zeta0, &currents, w, &mut ws);
             assert_eq!(accepted, clear);
             assert_eq!(expected.is_some(), clear, "the dense map decides the same");
             if let Some((qe, ve)) = expected {

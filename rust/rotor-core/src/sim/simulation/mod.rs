@@ -292,15 +292,16 @@ impl Simulation {
         if currents.len() != self.run.currents.len() {
             return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.run.currents.len()), got: format!("{} values", currents.len()) });
         }
-        let before = self.external_local(self.run.time);
+        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH
+        // (a modal state has no HHT state: it is rebuilt from the physical one on leaving).
+        let hht_state = self.run.modal.is_none();
+        let before = hht_state.then(|| self.external_local(self.run.time));
         for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
             for axis in 0..2 {
                 self.run.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
             }
         }
-        // The HHT memory term holds f at the current time; keep it consistent with the new ZOH
-        // (a modal state has no HHT state: it is rebuilt from the physical one on leaving).
-        if self.run.modal.is_none() {
+        if let Some(before) = before {
             let delta = self.external_local(self.run.time) - before;
             self.hht.apply_local_force_jump(&mut self.run.state, &delta);
         }

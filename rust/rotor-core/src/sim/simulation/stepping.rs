@@ -261,7 +261,7 @@ impl Simulation {
                 fl.map.basis().to_modal(&self.run.state.q, &self.run.state.v, unbalance, &mut fl.zeta0);
             }
         }
-        let accepted = fl.map.advance(&fl.zeta0, &self.run.currents, |t| self.unbalance_phasor(t), t0, &mut fl.work);
+        let accepted = fl.map.advance(&fl.zeta0, &self.run.currents, self.unbalance_phasor(t0), &mut fl.work);
         if accepted {
             match &mut self.run.modal {
                 Some(m) => m.zeta.copy_from(&fl.work.zeta),
@@ -298,7 +298,8 @@ impl Simulation {
         }
         let basis = self.modal.as_ref().filter(|m| m.key == key)?.map.clone();
         let clearance = self.shared.rotor.tdbs.iter().map(|t| t.clearance).collect();
-        let Some(map) = self.shared.modal_flight.get_or_try_build(fkey, || ModalFlight::new(basis, period, clearance)) else {
+        let spin = self.spin;
+        let Some(map) = self.shared.modal_flight.get_or_try_build(fkey, || ModalFlight::new(basis, period, spin, clearance)) else {
             self.flight_failed = Some(fkey);
             return None;
         };
