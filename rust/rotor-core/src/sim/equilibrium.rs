@@ -10,7 +10,9 @@ impl Simulation {
     /// static equilibrium K q − Σ k_s Paᵀ Pa q = f_g + Paᵀ k_i i with every sensor reading zero
     /// (what a controller with integral action holds), for q and the 2 × n_amb currents i.
     /// Sets the state (zero velocity) and the currents; returns the currents (A).
-    /// Uses the linear AMB law (also for the bias-flux model: i is small, x ≈ 0).
+    /// Uses the linear AMB law (also for the bias-flux model: i is small, x ≈ 0), with the
+    /// simulated plant's current gains α and limits, and its sensor bias b: the sensors then
+    /// read zero, S q + b = 0 ([`crate::sim::plant`]; the nominal plant: S q = 0).
     pub fn levitate_static(&mut self) -> Result<Vec<f64>, RotorError> {
         self.set_fault(FaultMode::None);
         let n = self.structure().n();
@@ -22,13 +24,14 @@ impl Simulation {
         let p = &self.structure().local;
         let mut k = self.structure().stiffness.clone();
         let mut a = DMatrix::zeros(n + m, n + m);
+        let (plant_ambs, gain, _, bias) = self.plant();
         for (j, amb) in self.rotor().ambs.iter().enumerate() {
             for axis in 0..2 {
                 let row = p.row(local.amb + 2 * j + axis).clone_owned();
                 k -= row.transpose() * &row * amb.displacement_stiffness;
                 // −k_i Paᵀ column for this current
                 for r in 0..n {
-                    a[(r, n + 2 * j + axis)] = -amb.current_stiffness * row[r];
+                    a[(r, n + 2 * j + axis)] = -amb.current_stiffness * gain[2 * j + axis] * row[r];
                 }
                 let sensor = p.row(local.sensor + 2 * j + axis);
                 for c in 0..n {
@@ -39,18 +42,23 @@ impl Simulation {
         a.view_mut((0, 0), (n, n)).copy_from(&k);
         let mut rhs = DVector::zeros(n + m);
         rhs.rows_mut(0, n).copy_from(&self.structure().gravity);
+        for (k, &b) in bias.iter().enumerate() {
+            if b != 0.0 {
+                rhs[n + k] = -b;
+            }
+        }
         let x = a.lu().solve(&rhs).ok_or_else(|| RotorError::Numerical {
             what: "static levitation",
             detail: "singular system: sensors and actuators do not determine the rotor position".into(),
         })?;
         let currents: Vec<f64> = x.rows(n, m).iter().copied().collect();
-        if let Some((j, i)) = self.rotor().ambs.iter().enumerate().find_map(|(j, amb)| {
+        if let Some((j, i)) = plant_ambs.iter().enumerate().find_map(|(j, amb)| {
             let i = currents[2 * j].abs().max(currents[2 * j + 1].abs());
             (i > amb.max_current).then_some((j, i))
         }) {
             return Err(RotorError::InvalidArgument {
                 name: "max_current",
-                expected: format!("a static current within ±{} A at AMB '{}'", self.rotor().ambs[j].max_current, self.rotor().ambs[j].name),
+                expected: format!("a static current within ±{} A at AMB '{}'", plant_ambs[j].max_current, plant_ambs[j].name),
                 got: format!("{i:.3} A needed to carry the static load"),
             });
         }

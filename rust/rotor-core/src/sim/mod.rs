@@ -8,6 +8,7 @@ pub mod hht;
 mod linear_model;
 pub mod modal_step;
 pub mod options;
+pub mod plant;
 mod recording;
 pub mod reduction;
 pub mod shared_cache;
@@ -17,6 +18,7 @@ pub mod structure;
 
 pub use linear_model::LinearModel;
 pub use options::{ModelKind, SimOptions};
+pub use plant::PlantVariation;
 pub use recording::Recording;
 pub use spec::SimSpec;
 pub use simulation::{EnergyLog, SimSnapshot, SimState, Simulation, SpinState, TdbStats};

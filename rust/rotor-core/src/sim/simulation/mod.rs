@@ -19,6 +19,7 @@ use crate::sim::options::Integrator;
 use crate::sim::shared_cache::SharedCache;
 use crate::sim::hht::{Hht, HhtState, LocalForces};
 use crate::sim::options::{ModelKind, SimOptions};
+use crate::sim::plant::{Plant, PlantVariation};
 use crate::sim::reduction::craig_bampton;
 use crate::sim::structure::{LocalDofs, Structure};
 use crate::error::RotorError;
@@ -67,6 +68,9 @@ pub struct Simulation {
     modal: Option<Box<ModalUse>>,
     /// Key of a modal map that could not be built (not retried).
     modal_failed: Option<ModalKey>,
+    /// The simulated plant's AMB, sensor and TDB parameters (the rotor file's unless
+    /// [`Simulation::set_plant`] changed them; not part of the snapshot).
+    plant: Arc<Plant>,
 }
 
 /// (Ω, Ω of D, fault index, h) bits of a modal contact map.
@@ -249,6 +253,7 @@ impl Simulation {
             free_flight_key: (0, 0),
             modal: None,
             modal_failed: None,
+            plant: Arc::new(Plant::nominal(&rotor)),
             shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(), spin: spin_model, amplifiers }),
             options,
         };
@@ -263,7 +268,7 @@ impl Simulation {
             return Err(RotorError::InvalidArgument { name: "currents", expected: format!("{} values (x, y per AMB)", self.run.currents.len()), got: format!("{} values", currents.len()) });
         }
         let before = self.external_local(self.run.time);
-        for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
+        for (j, a) in self.plant.ambs.iter().enumerate() {
             for axis in 0..2 {
                 self.run.currents[2 * j + axis] = saturate(a, currents[2 * j + axis]);
             }
@@ -371,12 +376,45 @@ impl Simulation {
         let u = self.local_displacements();
         let n = 2 * self.shared.rotor.ambs.len();
         let mut out: Vec<f64> = (0..n).map(|k| u[self.shared.local.sensor + k]).collect();
+        self.plant.add_bias(&mut out);
         if let Some(noise) = self.noise {
             for v in &mut out {
                 *v += noise.sample(&mut self.run.rng);
             }
         }
         out
+    }
+
+    /// Sets the simulated plant ([`crate::sim::plant`]): AMB current gains and limits, sensor
+    /// bias and noise level, TDB support stiffness, damping and μ_d, relative to the rotor file
+    /// (which stays the nominal model). Takes effect at once (the state is kept, its
+    /// acceleration recomputed); the held currents are re-saturated at the new limits. Not
+    /// part of [`Simulation::snapshot`]: set it again after a restore. Linear AMB model only
+    /// when a current gain differs from 1.
+    pub fn set_plant(&mut self, variation: &PlantVariation) -> Result<(), RotorError> {
+        let plant = Plant::new(&self.shared.rotor, variation)?;
+        if !plant.unit_gain && self.options.amb_model != AmbForceModel::Linear {
+            return Err(RotorError::InvalidArgument { name: "amb_current_stiffness_scale", expected: "1 with the bias-flux AMB model (its k_i also sets k_s)".into(), got: format!("{:?}", variation.amb_current_stiffness_scale) });
+        }
+        if !(variation.sensor_noise_m.is_finite() && variation.sensor_noise_m >= 0.0) {
+            return Err(RotorError::InvalidArgument { name: "sensor_noise_m", expected: "a standard deviation >= 0 in m".into(), got: variation.sensor_noise_m.to_string() });
+        }
+        if *self.plant != plant {
+            self.plant = Arc::new(plant);
+            let held = self.run.currents.clone();
+            self.set_currents(&held)?;
+            let (q, v) = (self.run.state.q.clone(), self.run.state.v.clone());
+            self.set_state(q, v);
+        }
+        self.noise = (variation.sensor_noise_m > 0.0).then(|| Normal::new(0.0, variation.sensor_noise_m).expect("validated"));
+        Ok(())
+    }
+
+    /// The simulated plant's parameters: (AMBs with their current limits, current gain per
+    /// channel, TDBs, sensor bias per channel).
+    pub fn plant(&self) -> (&[Amb], &[f64], &[Tdb], &[f64]) {
+        let p = &*self.plant;
+        (&p.ambs, &p.current_gain, &p.tdbs, &p.sensor_bias)
     }
 
     /// Sensor velocities (m/s), noise-free.

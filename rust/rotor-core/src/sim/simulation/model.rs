@@ -83,10 +83,11 @@ impl LocalForces for Forces<'_> {
 }
 
 #[allow(clippy::too_many_arguments)]
-pub(super) fn forces_of<'a>(rotor: &'a Rotor, options: &SimOptions, fault: FaultMode, currents: &'a [f64], spin: f64, race: &'a [f64], h: f64) -> Forces<'a> {
+/// The force laws of the simulated `plant` (its TDBs and current limits; crate::sim::plant).
+pub(super) fn forces_of<'a>(plant: &'a Plant, options: &SimOptions, fault: FaultMode, currents: &'a [f64], spin: f64, race: &'a [f64], h: f64) -> Forces<'a> {
     Forces {
-        tdbs: &rotor.tdbs,
-        ambs: &rotor.ambs,
+        tdbs: &plant.tdbs,
+        ambs: &plant.ambs,
         spin,
         bias_flux: options.amb_model == AmbForceModel::BiasFlux,
         fault,

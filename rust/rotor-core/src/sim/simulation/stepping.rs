@@ -5,7 +5,7 @@ use super::*;
 
 impl Simulation {
     pub(super) fn forces(&self) -> Forces<'_> {
-        forces_of(&self.shared.rotor, &self.options, self.run.fault, self.applied_currents(), self.spin, &self.run.race, 0.0)
+        forces_of(&self.plant, &self.options, self.run.fault, self.applied_currents(), self.spin, &self.run.race, 0.0)
     }
 
     /// The currents the force laws see: the coil currents with an amplifier model, else the
@@ -126,10 +126,12 @@ impl Simulation {
         let layout = &self.shared.local;
         local.fill(0.0);
         if self.options.amb_model == AmbForceModel::Linear && self.run.fault == FaultMode::None {
-            let currents = self.applied_currents();
-            for (j, a) in self.shared.rotor.ambs.iter().enumerate() {
+            // k_i of the rotor file times the current entering the plant, α sat(i) (sim::plant).
+            let (currents, plant) = (self.applied_currents(), &*self.plant);
+            for (j, a) in plant.ambs.iter().enumerate() {
                 for axis in 0..2 {
-                    local[layout.amb + 2 * j + axis] = a.current_stiffness * saturate(a, currents[2 * j + axis]);
+                    let k = 2 * j + axis;
+                    local[layout.amb + k] = a.current_stiffness * plant.applied(k, saturate(a, currents[k]));
                 }
             }
         }
@@ -206,8 +208,10 @@ impl Simulation {
         }
         let phasor = self.unbalance_phasor(self.run.time);
         let w = [phasor.re, phasor.im];
+        // The map is built for the nominal k_i and is linear in the currents: it takes α sat(i).
+        let currents = self.plant.applied_all(&self.run.currents);
         let Some(map) = self.free_flight.as_mut() else { return false };
-        let Some((q, v)) = map.advance(&self.run.state.q, &self.run.state.v, w, &self.run.currents) else { return false };
+        let Some((q, v)) = map.advance(&self.run.state.q, &self.run.state.v, w, &currents) else { return false };
         let (q, v) = (DVector::from_column_slice(q), DVector::from_column_slice(v));
         self.run.time += period;
         self.run.steps += 1;
@@ -346,7 +350,8 @@ impl Simulation {
         // at its start, so a restored snapshot continues bitwise.
         mu.contact.forget_iteration_matrix();
         mu.map.to_modal(&self.run.state.q, &self.run.state.v, self.unbalance_phasor(t0), &mut mu.zeta);
-        mu.map.const_input(&self.run.currents, &mut mu.const_input);
+        // Built for the nominal k_i, linear in the currents: fed α sat(i) (sim::plant).
+        mu.map.const_input(&self.plant.applied_all(&self.run.currents), &mut mu.const_input);
         // F̃ at the start: the contact law's forces at the state, plus s u.
         self.read_tdb_state();
         for (i, f) in self.last_forces.iter().enumerate() {
@@ -367,7 +372,7 @@ impl Simulation {
                 mu.map.predict_next(&mut mu.zeta, &mu.const_input, &mu.f_start);
             }
             mu.map.outputs(&mu.zeta, self.unbalance_phasor(t), &mut mu.y);
-            let forces = forces_of(&self.shared.rotor, &self.options, self.run.fault, &self.run.currents, self.spin, &self.run.race, h);
+            let forces = forces_of(&self.plant, &self.options, self.run.fault, &self.run.currents, self.spin, &self.run.race, h);
             // Newton start: the last force, linearly extrapolated over two contact steps.
             if in_contact && was_in_contact {
                 mu.f_guess.copy_from(&mu.f_start);
@@ -411,7 +416,7 @@ impl Simulation {
         self.write_external_local(t_end, &mut f);
         let shared = &*self.shared;
         let currents = if self.run.coil.is_empty() { &self.run.currents } else { &self.run.coil };
-        let forces = forces_of(&shared.rotor, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
+        let forces = forces_of(&self.plant, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
         let result = self.hht.step(&mut self.run.state, h, &shared.structure.gravity, &f, &forces);
         self.f_local = f;
         match result {
@@ -446,7 +451,7 @@ impl Simulation {
             let saved = self.run.state.clone();
             let shared = &*self.shared;
             let currents = if self.run.coil.is_empty() { &self.run.currents } else { &self.run.coil };
-            let forces = forces_of(&shared.rotor, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
+            let forces = forces_of(&self.plant, &self.options, self.run.fault, currents, self.spin, &self.run.race, h);
             let report = self.hht.step(&mut self.run.state, h, &shared.structure.gravity, &f, &forces);
             let accept = match &report {
                 Ok(r) => r.local_error <= tolerance,
@@ -574,8 +579,8 @@ impl Simulation {
 
     /// TDB forces (and race speeds after a step of length h) at `tdb_u`, `tdb_w`.
     pub(super) fn tdb_forces_now(&mut self, h: f64) {
-        let shared = &*self.shared;
-        for (i, t) in shared.rotor.tdbs.iter().enumerate() {
+        let plant = &*self.plant;
+        for (i, t) in plant.tdbs.iter().enumerate() {
             let (u, w) = (&self.tdb_u, &self.tdb_w);
             self.last_forces[i] = match &t.kind {
                 TdbKind::Sleeve => tdb_force(t, u[2 * i], u[2 * i + 1], w[2 * i], w[2 * i + 1], self.spin),
