@@ -11,7 +11,7 @@ use super::pool::pool;
 use crate::control::LinearController;
 use crate::error::RotorError;
 use crate::interrupt::Watch;
-use crate::sim::Simulation;
+use crate::sim::{PlantVariation, Simulation};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -35,6 +35,9 @@ pub enum Autoreset {
 pub struct EnvInfo {
     pub record: StepRecord,
     pub params: EpisodeParams,
+    /// The episode's simulated plant (domain randomisation).
+    #[serde(default)]
+    pub plant: PlantVariation,
     /// Steps since the episode's first observation.
     pub elapsed: u64,
     /// Simulated time (s).
@@ -47,6 +50,7 @@ impl EnvInfo {
     fn capture(&mut self, env: &Episode) {
         self.record.clone_from(env.record());
         self.params = *env.params();
+        self.plant.clone_from(env.plant());
         self.elapsed = env.elapsed();
         self.time = env.simulation().time();
         self.currents.clear();
@@ -205,6 +209,7 @@ impl Batch {
             }
         }
         options.apply(&self.slots[0].env.config().scenario)?;
+        options.randomisation(&self.slots[0].env.config().randomisation)?.validate_for(self.slots[0].env.simulation().rotor())?;
         let watch = Watch::current();
         let reset = |(i, slot): (usize, &mut Slot)| -> Result<(), RotorError> {
             if mask.is_none_or(|m| m[i]) {

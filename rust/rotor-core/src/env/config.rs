@@ -220,6 +220,9 @@ pub struct EnvConfig {
     pub action_mode: ActionMode,
     #[serde(flatten)]
     pub scenario: Scenario,
+    /// The simulated plant's ranges (domain randomisation; nominal by default).
+    #[serde(flatten)]
+    pub randomisation: super::randomisation::Randomisation,
     /// Drop: simulate the fault inside reset (the episode starts when power returns) or as the
     /// first part of the episode (actions have no effect while the power is off).
     pub power_loss_in_reset: bool,
@@ -270,6 +273,7 @@ impl Default for EnvConfig {
             task: Task::Drop,
             action_mode: ActionMode::Direct,
             scenario: Scenario::default(),
+            randomisation: Default::default(),
             power_loss_in_reset: true,
             settle_time_s: 0.01,
             control_period_s: 1e-3,
@@ -376,6 +380,7 @@ impl EnvConfig {
     pub fn from_json(task: Task, overrides: serde_json::Map<String, serde_json::Value>) -> Result<Self, RotorError> {
         // The flattened scenario's type errors carry no field path: read it alone first.
         from_value::<Scenario>(serde_json::Value::Object(overrides.clone()))?;
+        from_value::<super::randomisation::Randomisation>(serde_json::Value::Object(overrides.clone()))?;
         let mut config = crate::schema::overlay(&Self::for_task(task), overrides)?;
         config.task = task;
         config.validate()?;
@@ -389,6 +394,7 @@ impl EnvConfig {
 
     pub fn validate(&self) -> Result<(), RotorError> {
         self.scenario.validate()?;
+        self.randomisation.validate()?;
         let [lo, hi] = CONTROL_PERIOD_RANGE_S;
         if !(self.control_period_s >= lo * (1.0 - 1e-12) && self.control_period_s <= hi) {
             return Err(RotorError::InvalidArgument { name: "control_period_s", expected: format!("a period from {lo:e} to {hi:e} s"), got: self.control_period_s.to_string() });

@@ -21,7 +21,9 @@
 //! Randomness: one ChaCha8 stream per episode object, seeded by `reset(seed)` and continued by
 //! `reset()` without a seed (Gymnasium's semantics). Each reset draws, in this order: speed,
 //! unbalance magnitude, unbalance phase, power-loss duration, sensor-noise seed — always all
-//! five, so overriding one range does not shift the others.
+//! five, so overriding one range does not shift the others. The simulated plant (domain
+//! randomisation, [`super::randomisation`]) is drawn from a second stream of the same seed, so
+//! these five are the same with or without it.
 //!
 //! With `reset_bank = N > 0` ([`super::reset_bank`]) a reset without options instead draws an
 //! entry index i uniform in [0, N) and a sensor-noise seed from that stream, restores entry i
@@ -30,20 +32,22 @@
 
 use super::config::{range_arg, ActionMode, RangeArg, EnvConfig, Range, Scenario, Task};
 use super::observation::{self, ObsInputs};
+use super::randomisation::{plant_stream, unseeded_plant_stream};
 use super::reset_bank::ResetBank;
 use super::reward::{reward_terms, RewardTerms};
 use crate::control::LinearController;
 use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
-use crate::sim::{SimSnapshot, Simulation};
+use crate::sim::{PlantVariation, SimSnapshot, Simulation};
 use nalgebra::DVector;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
-/// Overrides of the configured scenario for one reset (`reset(options=...)`), user units as in
-/// [`Scenario`]; a number fixes the value. The aliases `speed_hz`, `unbalance_gmm`,
-/// `phase_deg` and `power_loss_s` name the same ranges.
+/// Overrides of the configured scenario and plant ranges for one reset (`reset(options=...)`),
+/// user units as in [`Scenario`] and [`super::Randomisation`]; a number fixes the value. The
+/// aliases `speed_hz`, `unbalance_gmm`, `phase_deg`, `power_loss_s` and the plant's names
+/// without `_range` (`amb_current_stiffness_scale`, `sensor_noise_m`, …) name the same ranges.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ResetOptions {
@@ -65,6 +69,34 @@ pub struct ResetOptions {
     pub power_loss_range_s: Option<Range>,
     /// "power_loss" or "controller_trip".
     pub fault_mode: Option<FaultMode>,
+    /// Scale of the AMB current stiffness k_i (per AMB).
+    #[serde(alias = "amb_current_stiffness_scale", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["amb_current_stiffness_scale"]))]
+    pub amb_current_stiffness_scale_range: Option<Range>,
+    /// Scale of the AMB current limit i_max (per AMB).
+    #[serde(alias = "amb_max_current_scale", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["amb_max_current_scale"]))]
+    pub amb_max_current_scale_range: Option<Range>,
+    /// Sensor bias (m, per channel).
+    #[serde(alias = "sensor_bias_m", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["sensor_bias_m"]))]
+    pub sensor_bias_range_m: Option<Range>,
+    /// Sensor-noise standard deviation (m).
+    #[serde(alias = "sensor_noise_m", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["sensor_noise_m"]))]
+    pub sensor_noise_range_m: Option<Range>,
+    /// Scale of the TDB support stiffness k_t (per TDB).
+    #[serde(alias = "tdb_support_stiffness_scale", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["tdb_support_stiffness_scale"]))]
+    pub tdb_support_stiffness_scale_range: Option<Range>,
+    /// Scale of the TDB support damping c_t (per TDB).
+    #[serde(alias = "tdb_support_damping_scale", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["tdb_support_damping_scale"]))]
+    pub tdb_support_damping_scale_range: Option<Range>,
+    /// TDB dynamic friction coefficient mu_d (per TDB).
+    #[serde(alias = "tdb_friction_dynamic", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["tdb_friction_dynamic"]))]
+    pub tdb_friction_dynamic_range: Option<Range>,
 }
 
 impl ResetOptions {
@@ -145,6 +177,13 @@ pub struct StepRecord {
 struct RunState {
     rng: ChaCha8Rng,
     params: EpisodeParams,
+    /// The plant stream ([`super::randomisation`]).
+    #[serde(default = "unseeded_plant_stream")]
+    plant_rng: ChaCha8Rng,
+    /// The simulated plant of this episode (empty in snapshots from before it existed: the
+    /// nominal plant).
+    #[serde(default)]
+    plant: PlantVariation,
     power_on: bool,
     /// Control periods until power returns (while off).
     power_off_left: u64,
@@ -201,11 +240,15 @@ impl Episode {
         let max_current: Vec<f64> = rotor.ambs.iter().flat_map(|a| [a.max_current, a.max_current]).collect();
         let clearance = rotor.tdbs.iter().map(|t| t.clearance).fold(f64::INFINITY, f64::min);
         let n_tdb = rotor.tdbs.len();
+        config.randomisation.validate_for(rotor)?;
         let dim = observation::obs_dim(p, sim.structure().n(), config.privileged_obs);
+        let plant = PlantVariation::nominal(rotor, config.sensor_noise_m);
         let mut episode = Self {
             run: RunState {
                 rng: ChaCha8Rng::seed_from_u64(0),
                 params: EpisodeParams::default(),
+                plant_rng: unseeded_plant_stream(),
+                plant,
                 power_on: true,
                 power_off_left: 0,
                 steps_since_power: 0,
@@ -255,6 +298,11 @@ impl Episode {
         &self.run.params
     }
 
+    /// The simulated plant of this episode (domain randomisation; nominal by default).
+    pub fn plant(&self) -> &PlantVariation {
+        &self.run.plant
+    }
+
     pub fn config(&self) -> &EnvConfig {
         &self.config
     }
@@ -295,8 +343,11 @@ impl Episode {
     /// episode is flagged diverged and its first step ends it.
     pub fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(), RotorError> {
         let scenario = options.apply(&self.config.scenario)?.si();
+        let randomisation = options.randomisation(&self.config.randomisation)?;
+        randomisation.validate_for(self.sim.rotor())?;
         if let Some(s) = seed {
             self.run.rng = ChaCha8Rng::seed_from_u64(s);
+            self.run.plant_rng = plant_stream(s);
         }
         if let Some(bank) = self.bank.clone() {
             if *options == ResetOptions::default() {
@@ -313,7 +364,9 @@ impl Episode {
             bank_entry: None,
         };
         let noise_seed = rng.next_u64();
+        self.run.plant = randomisation.draw(&mut self.run.plant_rng, self.sim.rotor(), self.config.sensor_noise_m);
         self.sim.restart(self.run.params.spin, Some((self.run.params.unbalance, self.run.params.phase)), noise_seed)?;
+        self.sim.set_plant(&self.run.plant)?;
         self.baseline.reset();
         self.run.diverged = false;
         self.run.elapsed = 0;
@@ -371,10 +424,11 @@ impl Episode {
         let i = self.run.rng.random_range(0..bank.len() as u64);
         let noise_seed = self.run.rng.next_u64();
         let entry = bank.entry(i as usize)?;
-        let rng = self.run.rng.clone();
+        let (rng, plant_rng) = (self.run.rng.clone(), self.run.plant_rng.clone());
         self.restore((*entry).clone())?;
         self.sim.reseed_noise(noise_seed);
         self.run.rng = rng;
+        self.run.plant_rng = plant_rng;
         self.run.params.bank_entry = Some(i);
         Ok(())
     }
@@ -432,11 +486,17 @@ impl Episode {
     }
 
     /// Restores a snapshot of an episode with the same configuration and rotor.
-    pub fn restore(&mut self, s: EpisodeSnapshot) -> Result<(), RotorError> {
+    pub fn restore(&mut self, mut s: EpisodeSnapshot) -> Result<(), RotorError> {
         let (r, mine) = (&s.run, &self.run);
         if r.obs.len() != mine.obs.len() || r.sensors.len() != mine.sensors.len() || r.impacts_before_power.len() != mine.impacts_before_power.len() {
             return Err(RotorError::InvalidArgument { name: "snapshot", expected: "a snapshot of this environment (observation and sensor sizes)".into(), got: "a different one".into() });
         }
+        if s.run.plant == PlantVariation::default() {
+            s.run.plant = PlantVariation::nominal(self.sim.rotor(), self.config.sensor_noise_m);
+        }
+        // The plant first: the simulation's restore then overwrites the whole state, so the
+        // restored episode continues bitwise (set_plant recomputes the acceleration).
+        self.sim.set_plant(&s.run.plant)?;
         self.sim.restore(s.sim)?;
         self.baseline.set_state(&s.baseline)?;
         self.run = s.run;
@@ -1041,5 +1101,161 @@ mod tests {
         assert!(Arc::ptr_eq(a.reset_bank().unwrap(), b.reset_bank().unwrap()));
         assert!(!Arc::ptr_eq(a.reset_bank().unwrap(), c.reset_bank().unwrap()));
         assert!(!Arc::ptr_eq(a.reset_bank().unwrap(), d.reset_bank().unwrap()));
+    }
+
+    // ---- Domain randomisation (issue 15) ----
+
+    use super::super::Randomisation;
+
+    /// Drop at 40-60 Hz with unbalance, 20-40 ms faults, sensor noise 1e-7 m, randomisation
+    /// `r`.
+    fn dr_config(r: Randomisation, integrator: crate::sim::options::Integrator) -> EnvConfig {
+        EnvConfig {
+            task: Task::Drop,
+            scenario: Scenario { speed_range_hz: [40.0, 60.0], unbalance_range_gmm: [0.0, 500.0], phase_range_deg: [0.0, 360.0], power_loss_range_s: [0.02, 0.04], fault_mode: FaultMode::PowerLoss },
+            control_period_s: T,
+            sensor_noise_m: 1e-7,
+            randomisation: r,
+            integrator,
+            ..EnvConfig::default()
+        }
+    }
+
+    fn wide() -> Randomisation {
+        Randomisation {
+            amb_current_stiffness_scale_range: [0.9, 1.1],
+            amb_max_current_scale_range: [0.8, 1.2],
+            sensor_bias_range_m: [-1e-5, 1e-5],
+            sensor_noise_range_m: Some([0.0, 3e-7]),
+            tdb_support_stiffness_scale_range: [0.7, 1.3],
+            tdb_support_damping_scale_range: [0.7, 1.3],
+            tdb_friction_dynamic_range: Some([0.05, 0.2]),
+        }
+    }
+
+    /// Explicitly nominal ranges (every range degenerate at the nominal value, the noise range
+    /// at `sensor_noise_m`, μ_d at the rotor file's 0.1) run bitwise as the defaults, HHT and
+    /// modal: observations, records and snapshots over resets and steps.
+    #[test]
+    fn explicitly_nominal_ranges_are_bitwise_the_defaults() {
+        use crate::sim::options::Integrator;
+        let nominal = Randomisation { sensor_noise_range_m: Some([1e-7; 2]), tdb_friction_dynamic_range: Some([0.1; 2]), ..Randomisation::default() };
+        for integrator in [Integrator::Hht, Integrator::Modal] {
+            let mut a = episode(dr_config(Randomisation::default(), integrator));
+            let mut b = episode(dr_config(nominal, integrator));
+            for k in 0..2 {
+                let seed = (k == 0).then_some(21);
+                a.reset(seed, &ResetOptions::default()).unwrap();
+                b.reset(seed, &ResetOptions::default()).unwrap();
+                assert_eq!(bits(a.obs()), bits(b.obs()));
+                for step in 0..15 {
+                    let act = [0.2 * (step as f64).sin(); 6];
+                    a.step(&act);
+                    b.step(&act);
+                    assert_eq!(bits(a.obs()), bits(b.obs()), "{integrator:?} reset {k} step {step}");
+                    assert_eq!(a.record(), b.record());
+                }
+                assert_eq!(json(&a.snapshot()), json(&b.snapshot()));
+            }
+        }
+    }
+
+    /// The plant draws do not move the episode's own: speed, unbalance, phase, fault duration
+    /// (and the sensor-noise seed) are those of the nominal env, for seeded and continued resets.
+    #[test]
+    fn the_plant_stream_is_separate() {
+        let mut a = episode(dr_config(Randomisation::default(), Default::default()));
+        let mut b = episode(dr_config(wide(), Default::default()));
+        for k in 0..3 {
+            let seed = (k == 0).then_some(5);
+            a.reset(seed, &ResetOptions::default()).unwrap();
+            b.reset(seed, &ResetOptions::default()).unwrap();
+            assert_eq!(a.params(), b.params(), "reset {k}");
+            assert_eq!(a.run.rng, b.run.rng, "reset {k}: the episode stream is where the nominal env's is");
+            assert_ne!(a.plant(), b.plant());
+        }
+    }
+
+    /// Drawn plants lie in the ranges, reset(seed) repeats them, reset options fix a value, and
+    /// the simulation integrates the drawn plant.
+    #[test]
+    fn the_plant_is_drawn_in_its_ranges_and_fixed_by_options() {
+        let mut ep = episode(dr_config(wide(), Default::default()));
+        let mut seen = Vec::new();
+        for k in 0..4 {
+            ep.reset((k == 0).then_some(8), &ResetOptions::default()).unwrap();
+            let p = ep.plant().clone();
+            assert!(p.amb_current_stiffness_scale.iter().all(|&x| (0.9..=1.1).contains(&x)));
+            assert!(p.tdb_friction_dynamic.iter().all(|&x| (0.05..=0.2).contains(&x)));
+            let (ambs, gain, tdbs, bias) = ep.simulation().plant();
+            assert_eq!(gain[2], p.amb_current_stiffness_scale[1]);
+            assert_eq!(ambs[0].max_current, ep.simulation().rotor().ambs[0].max_current * p.amb_max_current_scale[0]);
+            assert_eq!(tdbs[1].support_stiffness, ep.simulation().rotor().tdbs[1].support_stiffness * p.tdb_support_stiffness_scale[1]);
+            assert_eq!(tdbs[2].friction_dynamic, p.tdb_friction_dynamic[2]);
+            assert_eq!(bias, p.sensor_bias_m.as_slice());
+            seen.push(p);
+        }
+        ep.reset(Some(8), &ResetOptions::default()).unwrap();
+        assert_eq!(*ep.plant(), seen[0], "reset(seed) draws the same plant again");
+        let options = ResetOptions { amb_current_stiffness_scale_range: Some([1.05; 2]), tdb_friction_dynamic_range: Some([0.15; 2]), sensor_noise_range_m: Some([2e-7; 2]), ..Default::default() };
+        ep.reset(Some(8), &options).unwrap();
+        assert_eq!(ep.plant().amb_current_stiffness_scale, vec![1.05; 3]);
+        assert_eq!(ep.plant().tdb_friction_dynamic, vec![0.15; 3]);
+        assert_eq!(ep.plant().sensor_noise_m, 2e-7);
+        assert_eq!(ep.plant().tdb_support_stiffness_scale, seen[0].tdb_support_stiffness_scale, "the other draws unchanged");
+        let bad = ResetOptions { tdb_support_damping_scale_range: Some([1.2, 1.1]), ..Default::default() };
+        let e = ep.reset(None, &bad).unwrap_err().to_string();
+        assert!(e.contains("tdb_support_damping_scale_range"), "{e}");
+    }
+
+    /// Snapshots carry the plant: restored into a fresh (nominal) episode, a randomised episode
+    /// continues bitwise.
+    #[test]
+    fn a_randomised_snapshot_continues_bitwise() {
+        let mut a = episode(dr_config(wide(), Default::default()));
+        a.reset(Some(2), &ResetOptions::default()).unwrap();
+        for k in 0..3 {
+            a.step(&[0.1 * k as f64; 6]);
+        }
+        let mut b = episode(dr_config(wide(), Default::default()));
+        b.restore(serde_json::from_str(&json(&a.snapshot())).unwrap()).unwrap();
+        assert_eq!(b.simulation().plant().2, a.simulation().plant().2);
+        for k in 3..10 {
+            a.step(&[0.1 * k as f64; 6]);
+            b.step(&[0.1 * k as f64; 6]);
+            assert_eq!(bits(a.obs()), bits(b.obs()), "step {k}");
+            assert_eq!(a.record(), b.record());
+        }
+    }
+
+    /// The randomised plant changes the dynamics: a stiffer TDB support or a larger μ_d changes
+    /// the peak TDB forces of the same drop (same seed, zero actions), and with the nominal
+    /// values fixed by options the drop is the default one.
+    #[test]
+    fn a_randomised_plant_changes_the_drop() {
+        let peaks = |options: ResetOptions| {
+            let mut ep = episode(config(false, 0.04, FaultMode::PowerLoss));
+            ep.reset(Some(3), &options).unwrap();
+            let mut peak = [0.0f64; 3];
+            for _ in 0..40 {
+                ep.step(&[0.0; 6]);
+                for (p, f) in peak.iter_mut().zip(&ep.record().peak_forces) {
+                    *p = p.max(*f);
+                }
+            }
+            peak
+        };
+        let nominal = peaks(ResetOptions::default());
+        let fixed = peaks(ResetOptions { tdb_support_stiffness_scale_range: Some([1.0; 2]), tdb_friction_dynamic_range: Some([0.1; 2]), ..Default::default() });
+        let stiff = peaks(ResetOptions { tdb_support_stiffness_scale_range: Some([1.3; 2]), ..Default::default() });
+        let rough = peaks(ResetOptions { tdb_friction_dynamic_range: Some([0.2; 2]), speed_range_hz: Some([50.0; 2]), ..Default::default() });
+        eprintln!("peak TDB forces (N): nominal {nominal:?}, k_t x 1.3 {stiff:?}, mu_d 0.2 {rough:?}");
+        assert_eq!(nominal, fixed);
+        // Measured: k_t x 1.3 raises the peaks by 0.7-2.5 % (the Hertz contact carries most of
+        // the load), mu_d 0.2 by 0.6-1.0 % (the friction adds a tangential part).
+        for k in 0..3 {
+            assert!(stiff[k] > 1.005 * nominal[k], "TDB {k}: a stiffer support gives a harder impact");
+            assert!(rough[k] > 1.003 * nominal[k], "TDB {k}: more friction, a larger force");
+        }
     }
 }

@@ -8,10 +8,12 @@ pub mod config;
 pub mod episode;
 pub mod observation;
 pub mod pool;
+pub mod randomisation;
 pub mod reset_bank;
 pub mod reward;
 
 pub use batch::{Autoreset, Batch, EnvInfo};
 pub use config::{ActionMode, EnvConfig, RewardWeights, Scenario, ScenarioSi, Task};
 pub use episode::{Episode, EpisodeParams, EpisodeSnapshot, ResetOptions, StepRecord};
+pub use randomisation::Randomisation;
 pub use reset_bank::ResetBank;

@@ -204,4 +204,59 @@ mod tests {
         assert!(bad(&|v| v.sensor_bias_m.pop().map_or((), drop)).contains("sensor_bias_m"));
         assert!(bad(&|v| v.sensor_noise_m = -1e-7).contains("sensor_noise_m"));
     }
+
+    use crate::sim::options::Integrator;
+    use crate::sim::{SimOptions, Simulation};
+
+    fn sim(integrator: Integrator) -> Simulation {
+        let rotor = presets::load("paper").unwrap();
+        Simulation::new(&rotor, SimOptions { spin: 2.0 * std::f64::consts::PI * 60.0, integrator, ..SimOptions::for_rotor(&rotor) }).unwrap()
+    }
+
+    /// The current gain is exact: a plant with gain α driven by currents c runs bitwise as the
+    /// nominal plant driven by α c (within the limits), through free flight and contact (HHT
+    /// substeps or the modal integrator).
+    #[test]
+    fn the_current_gain_is_the_current_entering_the_plant() {
+        for integrator in [Integrator::Hht, Integrator::Modal] {
+            let (mut nominal, mut scaled) = (sim(integrator), sim(integrator));
+            let rotor = nominal.rotor().clone();
+            let mut v = PlantVariation::nominal(&rotor, 0.0);
+            v.amb_current_stiffness_scale = vec![1.1, 0.9, 1.05];
+            scaled.set_plant(&v).unwrap();
+            let c = [0.5, 2.0, -0.3, 1.5, 0.2, 1.0];
+            let alpha = [1.1, 1.1, 0.9, 0.9, 1.05, 1.05];
+            let ac: Vec<f64> = c.iter().zip(alpha).map(|(c, a)| a * c).collect();
+            nominal.set_currents(&ac).unwrap();
+            scaled.set_currents(&c).unwrap();
+            let mut contact = false;
+            for k in 0..200 {
+                nominal.step().unwrap();
+                scaled.step().unwrap();
+                contact |= nominal.tdb_forces().iter().any(|f| f.normal > 0.0);
+                assert_eq!(nominal.generalised_state(), scaled.generalised_state(), "{integrator:?} period {k}");
+            }
+            assert!(contact && nominal.free_periods() > 0, "{integrator:?}: both free flight and contact were exercised");
+            assert_eq!(scaled.currents(), &c, "the held (reported) currents are the commands");
+        }
+    }
+
+    /// The current limit saturates the plant's currents; the bias adds to the sensors exactly.
+    #[test]
+    fn limits_and_bias_act_on_the_plant() {
+        let mut s = sim(Integrator::Hht);
+        let rotor = s.rotor().clone();
+        let mut v = PlantVariation::nominal(&rotor, 0.0);
+        v.amb_max_current_scale = vec![0.5, 1.0, 2.0];
+        v.sensor_bias_m = vec![1e-5, -2e-5, 0.0, 0.0, 3e-6, 0.0];
+        let clean = s.sensors();
+        s.set_plant(&v).unwrap();
+        let biased = s.sensors();
+        for k in 0..6 {
+            assert_eq!(biased[k], clean[k] + v.sensor_bias_m[k]);
+        }
+        s.set_currents(&[1e3; 6]).unwrap();
+        let i_max: Vec<f64> = rotor.ambs.iter().flat_map(|a| [a.max_current; 2]).collect();
+        assert_eq!(s.currents(), &[0.5 * i_max[0], 0.5 * i_max[1], i_max[2], i_max[3], 2.0 * i_max[4], 2.0 * i_max[5]]);
+    }
 }
