@@ -132,6 +132,7 @@ enum Column {
     F64(Array1<f64>),
     I64(Array1<i64>),
     Bool(Array1<bool>),
+    /// One row per env: per TDB, per AMB or per channel.
     F64PerTdb(Array2<f64>),
     I64PerTdb(Array2<i64>),
 }
@@ -160,6 +161,8 @@ fn outputs(batch: &Batch) -> Outputs {
     let k = batch.info(0).record.peak_forces.len();
     let r = |i: usize| -> &StepRecord { &batch.info(i).record };
     let p = |i: usize| batch.info(i).params;
+    let d = |i: usize| &batch.info(i).plant;
+    let n_amb = batch.n_actions() / 2;
     use Column::*;
     let info = vec![
         ("reward_displacement", F64(per_env(n, |i| r(i).terms.displacement))),
@@ -186,6 +189,14 @@ fn outputs(batch: &Batch) -> Outputs {
         ("phase_deg", F64(per_env(n, |i| p(i).phase.to_degrees()))),
         ("power_loss_s", F64(per_env(n, |i| p(i).power_loss))),
         ("reset_bank_entry", I64(per_env(n, |i| p(i).bank_entry.map_or(-1, |e| e as i64)))),
+        // The simulated plant (domain randomisation; rotor_core::env::randomisation).
+        ("amb_current_stiffness_scale", F64PerTdb(per_tdb(n, n_amb, |i, j| d(i).amb_current_stiffness_scale[j]))),
+        ("amb_max_current_scale", F64PerTdb(per_tdb(n, n_amb, |i, j| d(i).amb_max_current_scale[j]))),
+        ("sensor_bias_m", F64PerTdb(per_tdb(n, 2 * n_amb, |i, j| d(i).sensor_bias_m[j]))),
+        ("sensor_noise_m", F64(per_env(n, |i| d(i).sensor_noise_m))),
+        ("tdb_support_stiffness_scale", F64PerTdb(per_tdb(n, k, |i, j| d(i).tdb_support_stiffness_scale[j]))),
+        ("tdb_support_damping_scale", F64PerTdb(per_tdb(n, k, |i, j| d(i).tdb_support_damping_scale[j]))),
+        ("tdb_friction_dynamic", F64PerTdb(per_tdb(n, k, |i, j| d(i).tdb_friction_dynamic[j]))),
         ("autoreset", Bool(per_env(n, |i| batch.was_reset(i)))),
     ];
     let dim = batch.obs_dim();
