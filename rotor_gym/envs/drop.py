@@ -37,7 +37,16 @@ DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levita
     ``reset(options=...)`` overrides any range for one episode: ``speed_range_hz``,
     ``unbalance_range_gmm``, ``phase_range_deg``, ``power_loss_range_s`` (a number fixes the
     value) or the aliases ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``, and
-    ``fault_mode``.
+    ``fault_mode``; and any plant range (domain randomisation, below) by its argument name or
+    the name without ``_range`` (``amb_current_stiffness_scale``, ``amb_max_current_scale``,
+    ``sensor_bias_m``, ``sensor_noise_m``, ``tdb_support_stiffness_scale``,
+    ``tdb_support_damping_scale``, ``tdb_friction_dynamic``).
+
+    Domain randomisation: the ``amb_*``, ``sensor_*_range_m`` and ``tdb_*`` range arguments draw
+    the simulated plant per episode (per AMB, sensor channel or TDB, uniform; from a stream of
+    the seed separate from the episode's own draws) and report it in ``info``. The controllers
+    see the nominal model only (baseline LQR, action scaling, observation normalisation).
+    Defaults: the nominal plant, bitwise the episodes without these arguments.
 
     ``reset_bank=N`` (N > 0) makes resets cheap: a reset without options restores one of N starts
     shared by every env of the same configuration in the process (drawn uniformly, with
