@@ -424,11 +424,11 @@ impl Episode {
         let i = self.run.rng.random_range(0..bank.len() as u64);
         let noise_seed = self.run.rng.next_u64();
         let entry = bank.entry(i as usize)?;
-        let (rng, plant_rng) = (self.run.rng.clone(), self.run.plant_rng.clone());
+        let rng = self.run.rng.clone();
+        // The entry's plant (and plant stream) come with it: the state is exactly its seed's.
         self.restore((*entry).clone())?;
         self.sim.reseed_noise(noise_seed);
         self.run.rng = rng;
-        self.run.plant_rng = plant_rng;
         self.run.params.bank_entry = Some(i);
         Ok(())
     }
