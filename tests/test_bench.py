@@ -27,7 +27,8 @@ SECTION_KEYS = {
                          "target", "met", "numpy_wall_s", "rust_wall_s", "simulated_s", "section_wall_s"},
     "memory": {"accounted", "measured_rss", "target_per_env_bytes", "met", "section_wall_s"},
     "flops": {"dims", "default_path", "counts", "per_env_step", "peak", "achieved", "section_wall_s"},
-    "rl_workloads": {"random_direct", "first_reset", "levitated", "drop", "section_wall_s"},
+    "rl_workloads": {"random_direct", "first_reset", "stall", "levitated", "drop", "section_wall_s"},
+    "modal_scale": {"workload", "rows", "section_wall_s"},
 }
 ENV_ROW_KEYS = {"kind", "workload", "num_envs", "threads", "repeats", "median_steps_per_s", "rates",
                 "simulated_s_per_env_step"}
@@ -112,13 +113,23 @@ def test_quick_json_has_every_section_and_key(report):
     assert labels[:2] == ["RotorDrop-v0 (HHT)", "RotorDrop-v1 (modal)"] and len(labels) == 4 and "warm" in labels[3]
     assert all(r["steps_per_s"] > 0 and r["max_step_s"] >= r["median_step_s"] > 0 for r in rl["random_direct"]["rows"])
     assert len(rl["first_reset"]["rows"]) == 4 and all(r["first_reset_s"] > 0 for r in rl["first_reset"]["rows"])
-    assert rl["levitated"]["rotor_steps_per_s"] > 0 and rl["levitated"]["cartpole_steps_per_s"] > 0
+    assert [r["env_id"] for r in rl["levitated"]["rows"]] == ["RotorDrop-v0", "RotorDrop-v1"]
+    assert all(r["steps_per_s"] > 0 for r in rl["levitated"]["rows"]) and rl["levitated"]["cartpole_steps_per_s"] > 0
+    stall = rl["stall"]["rows"]
+    assert len(stall) == 3 and all(r["max_step_s"] >= r["median_step_s"] > 0 and r["vector_steps"] == settings["rl_stall_steps"]
+                                   for r in stall)
+    modal = report["modal_scale"]["rows"]
+    assert [r["elements"] for r in modal] == list(settings["modal_elements"])
+    # Rotor.modal and SciPy's ARPACK find the same lowest modes of the 250-element rotor.
+    assert all(r["modes_compared"] == r["modes"] and r["worst_relative_frequency_difference"] < 1e-8 for r in modal)
     assert [r["integrator"] for r in rl["drop"]["rows"]] == ["hht", "modal"]
     assert all(r["realtime_factor"] > 0 and r["speedup_vs_hht"] > 0 for r in rl["drop"]["rows"])
 
     names = [t["name"] for t in report["targets"]]
     # Throughput targets need a 256-env, 2-thread row, which the quick run does not have.
-    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 5 + 2 * (256 in sizes and 2 in threads) + 4 + 4 + 1 + 2
+    # + random rows 4, first resets 4, levitated 2, drops 2, stalls 3, modal rows.
+    assert len(names) == 2 * len(bench.REDUCED_CONFIGS) + 5 + 2 * (256 in sizes and 2 in threads) + 4 + 4 + 2 + 2 + 3 \
+        + len(modal)
     assert all(isinstance(t["met"], bool) and t["comparison"] in (">=", "<=") for t in report["targets"])
 
 
@@ -144,7 +155,7 @@ def test_quick_json_numbers_are_finite_and_measured_ones_positive(report):
 def test_sizes_threads_repeats_and_skip_options(capsys):
     """The original smoke test: chosen sizes and threads, one window; skipped sections are marked."""
     argv = ["bench", "--sizes", "2", "--threads", "1", "--repeats", "1", "--min-time", "0.05", "--quick",
-            "--skip", "drop,numpy,memory,flops,rl", "--json"]
+            "--skip", "drop,numpy,memory,flops,rl,modal", "--json"]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     rows = report["env_throughput"]["rows"]
@@ -152,12 +163,12 @@ def test_sizes_threads_repeats_and_skip_options(capsys):
         [("single", 1, 1, 1), ("single", 1, 1, 1), ("vector", 2, 1, 1), ("vector", 4, 1, 1), ("vector", 4, 1, 1)]
     assert all(r["median_steps_per_s"] > 0 for r in rows)
     assert report["env_throughput"]["thread_scaling"] == []
-    assert all(report[k] == {"skipped": True} for k in ("drop_realtime", "numpy_crosscheck", "memory", "flops", "rl_workloads"))
+    assert all(report[k] == {"skipped": True} for k in ("drop_realtime", "numpy_crosscheck", "memory", "flops", "rl_workloads", "modal_scale"))
     assert report["targets"] == []
 
 
 def test_table_output_is_markdown(capsys):
-    assert main(["bench", "--quick", "--sizes", "1", "--skip", "drop,numpy,memory,flops,rl"]) == 0
+    assert main(["bench", "--quick", "--sizes", "1", "--skip", "drop,numpy,memory,flops,rl,modal"]) == 0
     text = capsys.readouterr().out
     assert "## Machine" in text and "## Environment throughput" in text
     assert "| what | workload | num_envs | threads | env-steps/s (median) |" in text

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from rotor_gym.bench.settings import (MEMORY_TARGET_BYTES, NUMPY_SPEEDUP_TARGET, PEAK_FORCE_TOLERANCE, REALTIME_TARGET,
-                                     RL_CARTPOLE_TARGET, RL_DROP_TARGET, RL_FIRST_RESET_TARGET, RL_RANDOM_TARGET,
+from rotor_gym.bench.settings import (MEMORY_TARGET_BYTES, MODAL_TARGETS_S, NUMPY_SPEEDUP_TARGET, PEAK_FORCE_TOLERANCE, REALTIME_TARGET,
+                                     RL_CARTPOLE_TARGET, RL_DROP_TARGET, RL_STALL_TARGET, RL_FIRST_RESET_TARGET, RL_RANDOM_TARGET,
                                      THREAD_SCALING_TARGET, THROUGHPUT_TARGET, THROUGHPUT_TARGET_ENVS)
 
 
@@ -39,10 +39,17 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
                 RL_RANDOM_TARGET, "env-steps/s")
         for x in rl["first_reset"]["rows"]:
             add(f"first reset of make_vec {x['num_envs']}: {x['label']}", x["first_reset_s"], "<=", RL_FIRST_RESET_TARGET, "s")
-        add(f"levitated make_vec {rl['levitated']['num_envs']} vs CartPoleVectorEnv", rl["levitated"]["ratio_to_cartpole"], ">=",
-            RL_CARTPOLE_TARGET, "x")
+        for x in rl["levitated"]["rows"]:
+            add(f"levitated make_vec {rl['levitated']['num_envs']} vs CartPoleVectorEnv: {x['env_id']}", x["ratio_to_cartpole"], ">=",
+                RL_CARTPOLE_TARGET, "x")
+        for x in rl.get("stall", {}).get("rows", []):
+            add(f"batch stall at the common truncation, make_vec {x['num_envs']}: {x['label']}", x["stall_s"], "<=",
+                RL_STALL_TARGET, "s")
         for x in rl["drop"]["rows"]:
             add(f"paper drop 150 Hz / 500 g mm, {x['integrator']}", x["realtime_factor"], ">=", RL_DROP_TARGET, "x real time")
+    for x in results.get("modal_scale", {}).get("rows", []):
+        if x["elements"] in MODAL_TARGETS_S:
+            add(f"damped Rotor.modal, {x['elements']} elements, {x['modes']} modes", x["median_s"], "<=", MODAL_TARGETS_S[x["elements"]], "s")
     if "rust_speedup_vs_numpy" in results.get("numpy_crosscheck", {}):
         add("Rust speed vs NumPy/SciPy", results["numpy_crosscheck"]["rust_speedup_vs_numpy"], ">=", NUMPY_SPEEDUP_TARGET, "x")
     if "accounted" in results.get("memory", {}):
@@ -153,14 +160,28 @@ def format_tables(r: dict[str, Any]) -> str:
               f"{x['first_reset_s']:.2f}", f"{x['median_step_s']:.4f} / {x['max_step_s']:.3f}"] for x in rd["rows"]]))
         out.append("## Issue 13 workloads: " + fr["workload"] + "\n\n" + _table(
             ["variant", "num_envs", "first reset s"], [[x["label"], x["num_envs"], f"{x['first_reset_s']:.3f}"] for x in fr["rows"]]))
+        if "stall" in rl:
+            out.append("## Issue 13 workloads: " + rl["stall"]["workload"] + "\n\n" + _table(
+                ["variant", "median step s", "slowest step s (index)", "stall s", "stall / 300-step episode", "episodes ended"],
+                [[x["label"], f"{x['median_step_s']:.4f}", f"{x['max_step_s']:.3f} ({x['slowest_step']})", f"{x['stall_s']:.3f}",
+                  f"{100 * x['stall_fraction_of_episode']:.1f} %",
+                  x["episodes_ended"]] for x in rl["stall"]["rows"]]))
         out.append("## Issue 13 workloads: levitated\n\n" + lev["workload"] + "\n\n" + _table(
-            ["num_envs", "RotorDrop-v1 env-steps/s", "CartPoleVectorEnv env-steps/s", "ratio"],
-            [[lev["num_envs"], f"{lev['rotor_steps_per_s']:,.0f}", f"{lev['cartpole_steps_per_s']:,.0f}",
-              f"{lev['ratio_to_cartpole']:.3f}"]]))
+            ["env", "num_envs", "env-steps/s", "CartPoleVectorEnv env-steps/s", "ratio"],
+            [[x["env_id"], lev["num_envs"], f"{x['steps_per_s']:,.0f}", f"{lev['cartpole_steps_per_s']:,.0f}",
+              f"{x['ratio_to_cartpole']:.3f}"] for x in lev["rows"]]))
         out.append("## Issue 13 workloads: " + dr["workload"] + "\n\n" + _table(
             ["integrator", "wall s (median)", "x real time", "vs HHT", "peak CD1 / CD2 / ES (kN)", "impacts > 10 kN"],
             [[x["integrator"], f"{x['median_wall_s']:.3f}", f"{x['realtime_factor']:.2f}x", f"{x['speedup_vs_hht']:.2f}x",
               _kn(x["peak_force_n"]), " / ".join(str(v) for v in x["impacts_over_10kn"].values())] for x in dr["rows"]]))
+    mo = r.get("modal_scale", {})
+    if "rows" in mo:
+        out.append("## Damped modal analysis at scale: " + mo["workload"] + "\n\n" + _table(
+            ["elements", "states", "modes", "Rotor.modal s (median)", "SciPy ARPACK shift-invert s", "speed vs SciPy",
+             "worst relative frequency difference"],
+            [[x["elements"], x["states"], x["modes"], f"{x['median_s']:.3f}", f"{x['scipy_sparse_shift_invert_s']:.3f}",
+              f"{x['speedup_vs_scipy']:.2f}x", f"{x['worst_relative_frequency_difference']:.1e} ({x['modes_compared']} modes)"]
+             for x in mo["rows"]]))
     if r["targets"]:
         out.append("## Targets\n\n" + _table(["target", "measured", "required", "met"],
                                              [[t["name"], f"{t['measured']:.4g} {t['unit']}", f"{t['comparison']} {t['target']:g}",

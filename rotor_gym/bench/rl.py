@@ -45,14 +45,36 @@ def rate(env, action):
             env.step(action); steps += 1
         rates.append(steps * n / (time.perf_counter() - t))
     return rates
-rotor = gym.make_vec(spec["env_id"], num_envs=n, action_mode="residual", max_episode_steps=10**9)
-rotor.reset(seed=0, options={"power_loss_s": 0.0, "unbalance_gmm": 0.0})
-ours = rate(rotor, np.zeros(rotor.action_space.shape, np.float32))
+out = {}
+for env_id in spec["env_ids"]:
+    rotor = gym.make_vec(env_id, num_envs=n, action_mode="residual", max_episode_steps=10**9)
+    rotor.reset(seed=0, options={"power_loss_s": 0.0, "unbalance_gmm": 0.0})
+    out[env_id] = rate(rotor, np.zeros(rotor.action_space.shape, np.float32))
+    rotor.close()
 from gymnasium.envs.classic_control.cartpole import CartPoleVectorEnv
 cart = CartPoleVectorEnv(num_envs=n)
 cart.reset(seed=0)
 theirs = rate(cart, np.zeros(n, np.int64))
-print(json.dumps({"rotor": ours, "cartpole": theirs}))
+print(json.dumps({"rotor": out, "cartpole": theirs}))
+"""
+
+_STALL_WORKER = r"""
+import json, sys, time, warnings
+warnings.simplefilter("ignore", DeprecationWarning)
+import numpy as np, gymnasium as gym, rotor_gym
+spec = json.loads(sys.argv[1])
+out = []
+for batch in range(spec["batches"]):
+    env = gym.make_vec(spec["env_id"], num_envs=spec["num_envs"], action_mode="residual", **spec["env_kwargs"])
+    env.reset(seed=batch)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    times, ended = [], []
+    for _ in range(spec["steps"]):
+        t = time.perf_counter(); _, _, term, trunc, _ = env.step(zero); times.append(time.perf_counter() - t)
+        ended.append(int(np.sum(term | trunc)))
+    env.close()
+    out.append({"step_s": times, "ended": ended})
+print(json.dumps(out))
 """
 
 _DROP_WORKER = r"""
@@ -110,14 +132,37 @@ def _first_reset_rows(s: Settings) -> list[dict[str, Any]]:
     return rows
 
 
+def _stall_rows(s: Settings) -> list[dict[str, Any]]:
+    """Default episodes under the residual LQR (zero actions): the envs of a batch truncate on the
+    same step and reset together on the next (NEXT_STEP autoreset); the stall is the slowest step
+    against the median step."""
+    rows = []
+    for label, env_id, kwargs in _variants(s):
+        batches = run_worker(_STALL_WORKER, {"env_id": env_id, "env_kwargs": kwargs, "num_envs": s.rl_envs, "steps": s.rl_stall_steps,
+                                             "batches": 2 if "reset_bank" in kwargs else 1}, threads=2)
+        b = batches[-1]
+        steps = b["step_s"]
+        rows.append({"label": label + (" (bank warm: second batch)" if len(batches) > 1 else ""), "num_envs": s.rl_envs,
+                     "vector_steps": len(steps), "median_step_s": median(steps), "max_step_s": max(steps),
+                     "slowest_step": steps.index(max(steps)), "stall_s": max(steps) - median(steps),
+                     "stall_fraction_of_episode": (max(steps) - median(steps)) / (300 * median(steps)),
+                     "episodes_ended": sum(b["ended"])})
+    return rows
+
+
 def rl_section(s: Settings) -> dict[str, Any]:
     random_rows = _random_rows(s)
     reset_rows = _first_reset_rows(s)
-    lev = run_worker(_LEVITATED_WORKER, {"env_id": "RotorDrop-v1", "num_envs": s.rl_levitated_envs, "repeats": s.repeats,
-                                         "min_time": s.min_time, "min_steps": s.min_steps}, threads=2)
-    levitated = {"num_envs": s.rl_levitated_envs, "threads": 2, "rotor_steps_per_s": median(lev["rotor"]),
-                 "cartpole_steps_per_s": median(lev["cartpole"]), "rotor_rates": lev["rotor"], "cartpole_rates": lev["cartpole"]}
-    levitated["ratio_to_cartpole"] = levitated["rotor_steps_per_s"] / levitated["cartpole_steps_per_s"]
+    stall_rows = _stall_rows(s)
+    lev = run_worker(_LEVITATED_WORKER, {"env_ids": ["RotorDrop-v0", "RotorDrop-v1"], "num_envs": s.rl_levitated_envs,
+                                         "repeats": s.repeats, "min_time": s.min_time, "min_steps": s.min_steps}, threads=2)
+    cart = median(lev["cartpole"])
+    levitated = {"num_envs": s.rl_levitated_envs, "threads": 2, "cartpole_steps_per_s": cart, "cartpole_rates": lev["cartpole"],
+                 "rows": [{"env_id": env_id, "steps_per_s": median(rates), "rates": rates, "ratio_to_cartpole": median(rates) / cart}
+                          for env_id, rates in lev["rotor"].items()]}
+    best = max(levitated["rows"], key=lambda r: r["steps_per_s"])
+    levitated["rotor_steps_per_s"] = best["steps_per_s"]
+    levitated["ratio_to_cartpole"] = best["ratio_to_cartpole"]
     drops = run_worker(_DROP_WORKER, {"duration": s.rl_drop_duration, "repeats": s.drop_repeats}, threads=1)
     drop_rows = []
     for integrator, runs in drops.items():
@@ -134,7 +179,10 @@ def rl_section(s: Settings) -> dict[str, Any]:
                                           "2 threads; the step time includes the resets of the envs that ended",
                               "rows": random_rows},
             "first_reset": {"workload": "first reset(seed) of make_vec, 2 threads", "rows": reset_rows},
-            "levitated": {**levitated, "workload": "RotorDrop-v1 residual, zero actions, power_loss_s=0, unbalance_gmm=0, "
+            "stall": {"workload": f"make_vec {s.rl_envs}, residual zero actions (the LQR), default episodes, "
+                                  f"{s.rl_stall_steps} vector steps, 2 threads: the slowest step (the batch's common "
+                                  "truncation and reset) against the median", "rows": stall_rows},
+            "levitated": {**levitated, "workload": "RotorDrop-v0 and -v1 residual, zero actions, power_loss_s=0, unbalance_gmm=0, "
                                                     "no truncation, vs gymnasium CartPoleVectorEnv (action 0) in the same process"},
             "drop": {"workload": f"paper drop, 150 Hz, 500 g mm, {s.rl_drop_duration:g} s, reduced model, 1 thread",
                      "rows": drop_rows}}

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-SECTIONS = ("env", "drop", "numpy", "memory", "flops", "rl")
+SECTIONS = ("env", "drop", "numpy", "memory", "flops", "rl", "modal")
 
 #: The issue's targets.
 REALTIME_TARGET = 100.0  # reduced-model paper drop, x faster than real time (README)
@@ -20,6 +20,8 @@ RL_RANDOM_TARGET = 20_000.0  # env-steps/s, make_vec(64), random direct actions,
 RL_FIRST_RESET_TARGET = 1.0  # s, first reset of make_vec(256)
 RL_CARTPOLE_TARGET = 0.7  # levitated make_vec(256) vs CartPoleVectorEnv(256)
 RL_DROP_TARGET = 30.0  # x real time, paper drop 150 Hz / 500 g mm, 1 thread
+RL_STALL_TARGET = 0.05  # "no stall visible in the throughput": slowest step - median <= 5 % of a 300-step episode's wall time
+MODAL_TARGETS_S = {250: 2.0, 500: 5.0}  # s, damped Rotor.modal by element count, 1 thread
 
 #: The paper drop scenario.
 DROP_ROTOR = "paper"
@@ -39,7 +41,8 @@ FULL_CONFIG = {"label": "full-order, default tolerance", "tolerance": None,
                "validation": "the baseline of the peak-force deviations (tolerance: core default, 1e-9 m)"}
 
 #: Reset options of the levitated workload, per env id.
-LEVITATED_RESET = {"RotorDrop-v0": {"power_loss_s": 0.0, "unbalance_gmm": 0.0}, "RotorLevitate-v0": {"unbalance_gmm": 0.0}}
+LEVITATED_RESET = {"RotorDrop-v0": {"power_loss_s": 0.0, "unbalance_gmm": 0.0}, "RotorDrop-v1": {"power_loss_s": 0.0, "unbalance_gmm": 0.0},
+                   "RotorLevitate-v0": {"unbalance_gmm": 0.0}}
 NO_TRUNCATION = 10**9
 
 
@@ -72,7 +75,11 @@ class Settings:
     rl_steps: int = 600
     rl_reset_envs: int = 256
     rl_levitated_envs: int = 256
+    rl_stall_steps: int = 604  # two 300-step episodes, their autoreset steps and two more
     rl_drop_duration: float = 0.5
+    modal_elements: tuple[int, ...] = (250, 500)  # section modal
+    modal_modes: int = 8
+    modal_repeats: int = 3
     quick: bool = False
 
     @classmethod
@@ -82,7 +89,7 @@ class Settings:
                     episode_sizes=(4,), episode_vector_steps=3, one_speed_sizes=(4,),
                     drop_duration=0.02, drop_repeats=1, numpy_window=0.003, numpy_repeats=1, memory_envs=32,
                     memory_steps=2, flops_envs=4, matmul_size=256, matmul_repeats=3, rl_envs=4, rl_steps=3, rl_reset_envs=4,
-                    rl_levitated_envs=4, rl_drop_duration=0.005, quick=True)
+                    rl_levitated_envs=4, rl_stall_steps=3, rl_drop_duration=0.005, modal_elements=(250,), modal_repeats=1, quick=True)
         return cls(**{**base, **overrides})
 
     def repeats_for(self, num_envs: int) -> int:

@@ -12,6 +12,7 @@ from rotor_gym.bench.env import env_section
 from rotor_gym.bench.flops import flops_section
 from rotor_gym.bench.machine import machine_info
 from rotor_gym.bench.memory import memory_section
+from rotor_gym.bench.modal_scale import modal_section
 from rotor_gym.bench.numpy_ratio import numpy_section
 from rotor_gym.bench.report import targets
 from rotor_gym.bench.rl import rl_section
@@ -31,6 +32,7 @@ def run_suite(s: Settings, skip: tuple[str, ...] = (), progress: Callable[[str],
         ("memory", "memory", lambda: memory_section(s)),
         ("flops", "flops", lambda: flops_section(s, results.get("env_throughput", {}).get("rows"))),
         ("rl", "rl_workloads", lambda: rl_section(s)),
+        ("modal", "modal_scale", lambda: modal_section(s)),
     ]
     for name, key, measure in sections:
         if name in skip:
