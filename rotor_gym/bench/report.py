@@ -43,8 +43,8 @@ def targets(results: dict[str, Any]) -> list[dict[str, Any]]:
             add(f"levitated make_vec {rl['levitated']['num_envs']} vs CartPoleVectorEnv: {x['env_id']}", x["ratio_to_cartpole"], ">=",
                 RL_CARTPOLE_TARGET, "x")
         for x in rl.get("stall", {}).get("rows", []):
-            add(f"batch stall at the common truncation, make_vec {x['num_envs']}: {x['label']}", x["stall_s"], "<=",
-                RL_STALL_TARGET, "s")
+            add(f"batch stall vs a 300-step episode's wall time, make_vec {x['num_envs']}: {x['label']}",
+                x["stall_fraction_of_episode"], "<=", RL_STALL_TARGET, "of the episode")
         for x in rl["drop"]["rows"]:
             add(f"paper drop 150 Hz / 500 g mm, {x['integrator']}", x["realtime_factor"], ">=", RL_DROP_TARGET, "x real time")
     for x in results.get("modal_scale", {}).get("rows", []):

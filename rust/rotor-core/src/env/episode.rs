@@ -997,6 +997,28 @@ mod tests {
         }
     }
 
+    /// A bank entry keeps its period maps alive, so an episode restored from it uses those very
+    /// maps (no eigen-decomposition at its speed) and still steps bitwise as the direct reset.
+    #[test]
+    fn banked_episodes_reuse_the_maps_the_entry_keeps() {
+        let modal = |n| EnvConfig { action_mode: ActionMode::Residual, integrator: crate::sim::options::Integrator::Modal, ..bank_config(n, 0.0) };
+        let mut banked = episode(modal(2));
+        banked.reset(Some(5), &ResetOptions::default()).unwrap();
+        let i = banked.params().bank_entry.unwrap() as usize;
+        let bank = banked.reset_bank().unwrap().clone();
+        let kept: Vec<*const ()> = bank.entry_maps(i).iter().map(|m| Arc::as_ptr(m) as *const ()).collect();
+        assert!(kept.len() >= 2, "the entry keeps its modal maps (contact and flight): {}", kept.len());
+        let mut direct = episode(modal(0));
+        direct.reset(Some(entry_seed(i as u64)), &ResetOptions::default()).unwrap();
+        for step in 0..40 {
+            banked.step(&[0.0; 6]);
+            direct.step(&[0.0; 6]);
+            assert_eq!(bits(banked.obs()), bits(direct.obs()), "step {step}");
+        }
+        let used: Vec<*const ()> = banked.simulation().shared_maps().iter().map(|m| Arc::as_ptr(m) as *const ()).collect();
+        assert!(used.iter().any(|p| kept.contains(p)), "the banked episode runs on a map the entry kept");
+    }
+
     /// Reset options bypass the bank: the reset is the direct one.
     #[test]
     fn reset_options_bypass_the_bank() {

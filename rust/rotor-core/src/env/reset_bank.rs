@@ -28,6 +28,7 @@ use crate::error::RotorError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use crate::sim::SharedMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// Version of the entry format and of the key's content; part of the key.
@@ -113,6 +114,10 @@ impl BankKey {
 
 struct Entry {
     value: OnceLock<Arc<EpisodeSnapshot>>,
+    /// The period maps the entry's simulation held at its end (modal bases, free-flight maps),
+    /// kept alive so that episodes restored from it find them in the shared caches instead of
+    /// rebuilding them (an eigen-decomposition per speed); bitwise the same maps either way.
+    maps: OnceLock<Vec<SharedMap>>,
     building: Mutex<()>,
 }
 
@@ -173,7 +178,7 @@ impl ResetBank {
                 write_atomically(&key_file, key.text.as_bytes()).map_err(io)?;
             }
         }
-        let entries = (0..n).map(|_| Entry { value: OnceLock::new(), building: Mutex::new(()) }).collect();
+        let entries = (0..n).map(|_| Entry { value: OnceLock::new(), maps: OnceLock::new(), building: Mutex::new(()) }).collect();
         Ok(Arc::new(Self { key, template: Mutex::new(template.clone()), entries, dir, builds: AtomicUsize::new(0) }))
     }
 
@@ -213,7 +218,8 @@ impl ResetBank {
         let snapshot = match self.load(i) {
             Some(s) => s,
             None => {
-                let s = self.build(i)?;
+                let (s, maps) = self.build_with_maps(i)?;
+                let _ = e.maps.set(maps);
                 self.save(i, &s);
                 s
             }
@@ -225,10 +231,19 @@ impl ResetBank {
 
     /// Entry i as a direct reset builds it: a fresh episode reset with seed s_i, no options.
     pub fn build(&self, i: usize) -> Result<EpisodeSnapshot, RotorError> {
+        self.build_with_maps(i).map(|(s, _)| s)
+    }
+
+    fn build_with_maps(&self, i: usize) -> Result<(EpisodeSnapshot, Vec<SharedMap>), RotorError> {
         let mut episode = self.template.lock().unwrap_or_else(|p| p.into_inner()).clone();
         episode.reset(Some(entry_seed(i as u64)), &ResetOptions::default())?;
         self.builds.fetch_add(1, Ordering::Relaxed);
-        Ok(episode.snapshot())
+        Ok((episode.snapshot(), episode.simulation().shared_maps()))
+    }
+
+    /// The period maps entry i keeps alive (built in this process; none if read from disk).
+    pub fn entry_maps(&self, i: usize) -> &[SharedMap] {
+        self.entries[i].maps.get().map_or(&[], |m| m.as_slice())
     }
 
     fn path(&self, i: usize) -> Option<PathBuf> {

@@ -162,6 +162,11 @@ impl FreeFlight {
         }
     }
 
+    /// The shared maps.
+    pub fn shared_maps(&self) -> Arc<FreeFlightMaps> {
+        self.maps.clone()
+    }
+
     /// Whether the maps were built for `spin` and `period` (bitwise equal).
     pub fn matches(&self, spin: f64, period: f64) -> bool {
         self.maps.spin.to_bits() == spin.to_bits() && self.maps.period.to_bits() == period.to_bits()

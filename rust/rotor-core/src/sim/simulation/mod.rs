@@ -80,6 +80,9 @@ pub struct Simulation {
     plant: Arc<Plant>,
 }
 
+/// A handle on a shared period map (see [`Simulation::shared_maps`]).
+pub type SharedMap = Arc<dyn std::any::Any + Send + Sync>;
+
 /// A [`ModalKey`] and the control period's bits: a modal free-flight map.
 pub(super) type FlightKey = (ModalKey, u64);
 
@@ -328,6 +331,23 @@ impl Simulation {
             let (q, v) = (self.run.state.q.clone(), self.run.state.v.clone());
             self.set_state(q, v);
         }
+    }
+
+    /// Handles on the speed-dependent period maps this simulation holds (modal bases and maps,
+    /// free-flight maps): while a handle lives, simulations at the same speed find the map in
+    /// the shared caches instead of building it again (bitwise the same map).
+    pub fn shared_maps(&self) -> Vec<SharedMap> {
+        let mut out: Vec<SharedMap> = Vec::new();
+        if let Some(m) = &self.modal {
+            out.push(m.map.clone());
+        }
+        if let Some(f) = &self.flight {
+            out.push(f.map.clone());
+        }
+        if let Some(f) = &self.free_flight {
+            out.push(f.shared_maps());
+        }
+        out
     }
 
     /// Control periods integrated by the exact free-flight map so far (the rest used HHT).
