@@ -36,11 +36,9 @@ impl Recording {
         self.time_s.push(sim.time());
         self.sensors_m.push(sim.sensors());
         self.currents_a.push(sim.currents().to_vec());
-        let u = sim.local_displacements();
-        let o = sim.local_dofs().tdb;
-        let n = sim.tdb_forces().len();
-        self.tdb_x_m.push((0..n).map(|i| u[o + 2 * i]).collect());
-        self.tdb_y_m.push((0..n).map(|i| u[o + 2 * i + 1]).collect());
+        let u = sim.tdb_displacements();
+        self.tdb_x_m.push(u.iter().step_by(2).copied().collect());
+        self.tdb_y_m.push(u.iter().skip(1).step_by(2).copied().collect());
         let f = sim.tdb_forces();
         self.tdb_fx_n.push(f.iter().map(|f| f.fx).collect());
         self.tdb_fy_n.push(f.iter().map(|f| f.fy).collect());
