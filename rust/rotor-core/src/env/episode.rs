@@ -425,6 +425,11 @@ impl Episode {
         let noise_seed = self.run.rng.next_u64();
         let entry = bank.entry(i as usize)?;
         let rng = self.run.rng.clone();
+        // The entry's period maps (if built in this process) go to this env's caches first: no
+        // eigen-decomposition at its speed (bitwise the maps it would build).
+        if let Some(maps) = bank.entry_maps(i as usize) {
+            self.sim.adopt_maps(maps);
+        }
         // The entry's plant (and plant stream) come with it: the state is exactly its seed's.
         self.restore((*entry).clone())?;
         self.sim.reseed_noise(noise_seed);
@@ -1002,12 +1007,16 @@ mod tests {
     #[test]
     fn banked_episodes_reuse_the_maps_the_entry_keeps() {
         let modal = |n| EnvConfig { action_mode: ActionMode::Residual, integrator: crate::sim::options::Integrator::Modal, ..bank_config(n, 0.0) };
+        let mut first = episode(modal(2));
+        first.reset(Some(5), &ResetOptions::default()).unwrap();
+        let i = first.params().bank_entry.unwrap() as usize;
+        let bank = first.reset_bank().unwrap().clone();
+        let kept = bank.entry_maps(i).expect("built in this process").addresses();
+        assert!(kept.len() >= 3, "the entry keeps its modal maps (contact, flight and its basis): {}", kept.len());
+        // A new env of the same configuration (its own model and caches) shares the bank.
         let mut banked = episode(modal(2));
         banked.reset(Some(5), &ResetOptions::default()).unwrap();
-        let i = banked.params().bank_entry.unwrap() as usize;
-        let bank = banked.reset_bank().unwrap().clone();
-        let kept: Vec<*const ()> = bank.entry_maps(i).iter().map(|m| Arc::as_ptr(m) as *const ()).collect();
-        assert!(kept.len() >= 2, "the entry keeps its modal maps (contact and flight): {}", kept.len());
+        assert_eq!(banked.params().bank_entry, Some(i as u64));
         let mut direct = episode(modal(0));
         direct.reset(Some(entry_seed(i as u64)), &ResetOptions::default()).unwrap();
         for step in 0..40 {
@@ -1015,7 +1024,7 @@ mod tests {
             direct.step(&[0.0; 6]);
             assert_eq!(bits(banked.obs()), bits(direct.obs()), "step {step}");
         }
-        let used: Vec<*const ()> = banked.simulation().shared_maps().iter().map(|m| Arc::as_ptr(m) as *const ()).collect();
+        let used = banked.simulation().shared_maps().addresses();
         assert!(used.iter().any(|p| kept.contains(p)), "the banked episode runs on a map the entry kept");
     }
 

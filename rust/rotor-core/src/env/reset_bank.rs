@@ -28,7 +28,7 @@ use crate::error::RotorError;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use crate::sim::SharedMap;
+use crate::sim::SharedMaps;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// Version of the entry format and of the key's content; part of the key.
@@ -117,7 +117,7 @@ struct Entry {
     /// The period maps the entry's simulation held at its end (modal bases, free-flight maps),
     /// kept alive so that episodes restored from it find them in the shared caches instead of
     /// rebuilding them (an eigen-decomposition per speed); bitwise the same maps either way.
-    maps: OnceLock<Vec<SharedMap>>,
+    maps: OnceLock<SharedMaps>,
     building: Mutex<()>,
 }
 
@@ -234,7 +234,7 @@ impl ResetBank {
         self.build_with_maps(i).map(|(s, _)| s)
     }
 
-    fn build_with_maps(&self, i: usize) -> Result<(EpisodeSnapshot, Vec<SharedMap>), RotorError> {
+    fn build_with_maps(&self, i: usize) -> Result<(EpisodeSnapshot, SharedMaps), RotorError> {
         let mut episode = self.template.lock().unwrap_or_else(|p| p.into_inner()).clone();
         episode.reset(Some(entry_seed(i as u64)), &ResetOptions::default())?;
         self.builds.fetch_add(1, Ordering::Relaxed);
@@ -242,8 +242,8 @@ impl ResetBank {
     }
 
     /// The period maps entry i keeps alive (built in this process; none if read from disk).
-    pub fn entry_maps(&self, i: usize) -> &[SharedMap] {
-        self.entries[i].maps.get().map_or(&[], |m| m.as_slice())
+    pub fn entry_maps(&self, i: usize) -> Option<&SharedMaps> {
+        self.entries[i].maps.get()
     }
 
     fn path(&self, i: usize) -> Option<PathBuf> {

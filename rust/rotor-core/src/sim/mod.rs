@@ -22,4 +22,4 @@ pub use options::{ModelKind, SimOptions};
 pub use plant::PlantVariation;
 pub use recording::Recording;
 pub use spec::SimSpec;
-pub use simulation::{SharedMap, EnergyLog, SimSnapshot, SimState, Simulation, SpinState, TdbStats};
+pub use simulation::{SharedMaps, EnergyLog, SimSnapshot, SimState, Simulation, SpinState, TdbStats};

@@ -42,6 +42,15 @@ impl<K: Hash + Eq + Copy, V> SharedCache<K, V> {
         Some(built)
     }
 
+    /// Makes `value` the shared value for `key` unless a live one is there (a value built
+    /// elsewhere from the same model: every build of a key computes the same bits).
+    pub fn adopt(&self, key: K, value: &Arc<V>) {
+        let mut map = self.map.lock().unwrap_or_else(|p| p.into_inner());
+        if map.get(&key).and_then(Weak::upgrade).is_none() {
+            map.insert(key, Arc::downgrade(value));
+        }
+    }
+
     /// [`SharedCache::get_or_try_build`] for a build that cannot fail.
     pub fn get_or_build(&self, key: K, build: impl FnOnce() -> V) -> Arc<V> {
         self.get_or_try_build(key, || Some(build())).expect("infallible build")

@@ -80,8 +80,31 @@ pub struct Simulation {
     plant: Arc<Plant>,
 }
 
-/// A handle on a shared period map (see [`Simulation::shared_maps`]).
-pub type SharedMap = Arc<dyn std::any::Any + Send + Sync>;
+/// Handles on the speed-dependent period maps of a simulation, with their cache keys (see
+/// [`Simulation::shared_maps`], [`Simulation::adopt_maps`]).
+#[derive(Debug, Clone, Default)]
+pub struct SharedMaps {
+    modal: Vec<(ModalKey, Arc<ModalStepper>)>,
+    flight: Vec<(FlightKey, Arc<ModalFlight>)>,
+    free_flight: Vec<((u64, u64, u64), Arc<FreeFlightMaps>)>,
+}
+
+impl SharedMaps {
+    /// The maps' addresses (to tell whether two simulations use the very same maps).
+    pub fn addresses(&self) -> Vec<usize> {
+        let modal = self.modal.iter().map(|(_, m)| Arc::as_ptr(m) as usize);
+        let flight = self.flight.iter().map(|(_, m)| Arc::as_ptr(m) as usize);
+        modal.chain(flight).chain(self.free_flight.iter().map(|(_, m)| Arc::as_ptr(m) as usize)).collect()
+    }
+
+    pub fn len(&self) -> usize {
+        self.modal.len() + self.flight.len() + self.free_flight.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
 
 /// A [`ModalKey`] and the control period's bits: a modal free-flight map.
 pub(super) type FlightKey = (ModalKey, u64);
@@ -336,18 +359,30 @@ impl Simulation {
     /// Handles on the speed-dependent period maps this simulation holds (modal bases and maps,
     /// free-flight maps): while a handle lives, simulations at the same speed find the map in
     /// the shared caches instead of building it again (bitwise the same map).
-    pub fn shared_maps(&self) -> Vec<SharedMap> {
-        let mut out: Vec<SharedMap> = Vec::new();
+    pub fn shared_maps(&self) -> SharedMaps {
+        let mut out = SharedMaps::default();
         if let Some(m) = &self.modal {
-            out.push(m.map.clone());
+            out.modal.push((m.key, m.map.clone()));
         }
         if let Some(f) = &self.flight {
-            out.push(f.map.clone());
+            out.modal.push((f.key.0, f.map.basis().clone()));
+            out.flight.push((f.key, f.map.clone()));
         }
         if let Some(f) = &self.free_flight {
-            out.push(f.shared_maps());
+            let (spin, matrix_spin) = self.free_flight_key;
+            out.free_flight.push(((spin, matrix_spin, self.options.control_period.to_bits()), f.shared_maps()));
         }
         out
+    }
+
+    /// Offers `maps` (taken from a simulation of the same rotor and options) to this
+    /// simulation's shared caches, so that it uses them instead of building its own at their
+    /// speeds; they are bitwise what it would build.
+    pub fn adopt_maps(&self, maps: &SharedMaps) {
+        let shared = &*self.shared;
+        maps.modal.iter().for_each(|(k, m)| shared.modal.adopt(*k, m));
+        maps.flight.iter().for_each(|(k, m)| shared.modal_flight.adopt(*k, m));
+        maps.free_flight.iter().for_each(|(k, m)| shared.free_flight.adopt(*k, m));
     }
 
     /// Control periods integrated by the exact free-flight map so far (the rest used HHT).
