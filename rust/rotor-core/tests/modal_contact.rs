@@ -118,3 +118,47 @@ fn modal_map_builds_are_deterministic() {
     assert_eq!(a.basis().as_slice(), b.basis().as_slice());
     assert_eq!(a.basis().as_slice(), c.basis().as_slice());
 }
+
+/// Levitated periods of `integrator = "modal"` run the block-diagonal map on the modal state
+/// (src/sim/modal_flight.rs): the same exact solution as the dense free-flight map of
+/// `integrator = "hht"` (Van Loan's augmented exponential, another algorithm) to rounding, every
+/// period taken by the map, and a snapshot taken mid-flight (the state modal) continues bitwise.
+#[test]
+fn modal_free_flight_equals_the_dense_map_and_continues_bitwise() {
+    let rotor = presets::load("paper").unwrap();
+    let unbalance = Unbalance { node: 75, magnitude: 3e-4, phase: 0.3 };
+    let options = |integrator| SimOptions { spin: 2.0 * PI * 120.0, unbalance: Some(unbalance), integrator, ..SimOptions::default() };
+    let start = |integrator| {
+        let mut sim = Simulation::new(&rotor, options(integrator)).unwrap();
+        sim.levitate_static().unwrap();
+        sim
+    };
+    let (mut modal, mut dense) = (start(Integrator::Modal), start(Integrator::Hht));
+    // Static currents only (the open loop is unstable): 5 ms.
+    for _ in 0..50 {
+        modal.step().unwrap();
+        dense.step().unwrap();
+    }
+    assert_eq!((modal.free_periods(), dense.free_periods()), (50, 50), "every period by the maps");
+    let (qm, vm) = modal.generalised_state();
+    let (qd, vd) = dense.generalised_state();
+    let moved = (&qd - start(Integrator::Hht).generalised_state().0).amax();
+    let dq = (&qm - &qd).amax() / moved;
+    let dv = (&vm - &vd).amax() / vd.amax();
+    eprintln!("modal vs dense map after 50 periods: q {dq:e} of the motion ({moved:e} m), v {dv:e}");
+    assert!(moved > 1e-7, "the rotor must move: {moved:e}");
+    // Measured 4.5e-10 and 1.1e-9 (two exact maps, rounding amplified by the unstable open loop).
+    assert!(dq < 1e-8 && dv < 1e-8, "q {dq:e}, v {dv:e}");
+    assert_eq!(modal.sensors().len(), 6);
+    let (sm, sd) = (modal.local_displacements(), dense.local_displacements());
+    assert!((&sm - &sd).amax() < 1e-8 * moved.max(sd.amax()), "local displacements from the modal state");
+    // Mid-flight snapshot (the state is modal) into a fresh simulation: bitwise continuation.
+    let mut b = Simulation::new(&rotor, options(Integrator::Modal)).unwrap();
+    b.restore(modal.snapshot()).unwrap();
+    for _ in 0..20 {
+        modal.step().unwrap();
+        b.step().unwrap();
+        assert_eq!(modal.sensors(), b.sensors());
+    }
+    assert_eq!(modal.generalised_state().0.as_slice(), b.generalised_state().0.as_slice());
+}
