@@ -148,8 +148,10 @@ def learned_policy(path: Path) -> Policy:
         raise ValueError(f"{record}: not valid JSON ({e})") from None
     if not isinstance(info, dict):
         raise ValueError(f"{record}: expected a JSON object (a train.py run record), got {type(info).__name__}")
-    if info.get("env_id") != "RotorDrop-v0":
-        raise ValueError(f"{path}: trained on {info.get('env_id')!r}; the comparison suite is RotorDrop-v0")
+    # v1 is v0 with the modal integrator (same physics, spaces and reward): its policies run in the
+    # same RotorDrop-v0 suite as every other controller.
+    if info.get("env_id") not in ("RotorDrop-v0", "RotorDrop-v1"):
+        raise ValueError(f"{path}: trained on {info.get('env_id')!r}; the comparison suite is RotorDrop-v0 (v1 policies run in it too)")
     if info.get("action_mode") not in ("residual", "direct"):
         raise ValueError(f"{record}: 'action_mode': expected 'residual' or 'direct', got {info.get('action_mode')!r}")
     seeds = [info.get("train_env_seeds", [0, 0]), info.get("eval_callback_seeds", [0, 0])]

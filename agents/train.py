@@ -1,10 +1,15 @@
 #!/usr/bin/env python3
-"""Train a controller (PPO, SAC or TD3) on RotorDrop-v0 or RotorLevitate-v0.
+"""Train a controller (PPO, SAC or TD3) on RotorDrop-v0, RotorDrop-v1 or RotorLevitate-v0.
 
     python agents/train.py --algo ppo --env RotorDrop-v0 --action-mode residual --timesteps 1000000 --seed 0
     python agents/train.py --library native --algo ppo --timesteps 1000000 --seed 0     # batch-native learner
 
 ``--library sb3`` (default): stable-baselines3 on the SB3 adapter (``rotor_gym.sb3.RotorVecEnv``);
+``--env-kwarg KEY=VALUE`` (repeatable, VALUE read as JSON) passes an env constructor argument to
+the training and the evaluation envs, e.g. ``--env-kwarg reset_bank=256 --env-kwarg
+'reward_weights={"force": 3.0}'`` (docs/environments.md); the env checks it before training starts.
+``RotorDrop-v1`` (same physics and spaces as v0, modal integrator) uses v0's hyperparameter entry.
+
 ``--library native``: the batch-native learners of ``agents/learners/`` (PPO, SAC) on the Rust
 vector env (``gymnasium.make_vec``, NEXT_STEP autoreset masked), docs/training.md.
 
@@ -54,6 +59,12 @@ NATIVE_ALGOS = ("ppo", "sac")
 #: Training env seeds of run seed s are s*1000 + i and its evaluation callback's s*1000 + 500 + i:
 #: at most 500 training envs.
 MAX_N_ENVS = 500
+ENV_IDS = ("RotorDrop-v0", "RotorDrop-v1", "RotorLevitate-v0")
+#: Env ids without their own hyperparameter entry -> the entry they use (same physics, spaces and
+#: reward; v1 differs from v0 only in the integrator, docs/environments.md).
+HYPERPARAM_ENV = {"RotorDrop-v1": "RotorDrop-v0"}
+#: Constructor arguments train.py sets itself (``--action-mode``, ``--n-envs``, ``--seed``).
+RESERVED_ENV_KWARGS = ("action_mode", "num_envs", "seed", "max_episode_steps", "render_mode")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -61,7 +72,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--library", choices=LIBRARIES, default="sb3",
                    help="sb3 (stable-baselines3, default) or native (batch-native PPO/SAC, agents/learners/)")
     p.add_argument("--algo", choices=ALGOS, default="ppo")
-    p.add_argument("--env", choices=["RotorDrop-v0", "RotorLevitate-v0"], default="RotorDrop-v0")
+    p.add_argument("--env", choices=ENV_IDS, default="RotorDrop-v0")
     p.add_argument("--action-mode", choices=["residual", "direct"], default="residual")
     p.add_argument("--timesteps", type=int, default=1_000_000, help="environment steps (default 1e6)")
     p.add_argument("--seed", type=int, default=0, help="run seed 0..999 (training env seeds seed*1000 + i)")
@@ -72,6 +83,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--torch-threads", type=int, default=1, help="torch threads, >= 1 (default 1)")
     p.add_argument("--hyperparameter", "-H", action="append", default=[], metavar="KEY=VALUE",
                    help="override a hyperparameter of the file (value read as YAML, plain data), repeatable")
+    p.add_argument("--env-kwarg", action="append", default=[], metavar="KEY=VALUE",
+                   help="env constructor argument for the training and evaluation envs (value read as JSON, "
+                        "e.g. reset_bank=256 or 'reward_weights={\"force\": 3.0}'), repeatable")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     if args.timesteps < 1:
@@ -84,6 +98,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"{option}: expected an integer >= 1, got {value}")
     try:
         args.overrides = parse_overrides(args.hyperparameter)
+        args.env_kwargs = parse_env_kwargs(args.env_kwarg)
+        check_env_kwargs(args.env, args.action_mode, args.env_kwargs)
     except ValueError as e:
         p.error(str(e))
     if args.library == "native" and args.algo not in NATIVE_ALGOS:
@@ -121,6 +137,45 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def parse_env_kwargs(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` strings -> {key: json.loads(value)}; a key train.py sets itself is refused."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--env-kwarg: expected KEY=VALUE, got {item!r}")
+        if key in RESERVED_ENV_KWARGS:
+            option = {"action_mode": "--action-mode", "num_envs": "--n-envs", "seed": "--seed"}.get(key)
+            raise ValueError(f"--env-kwarg {key}: set by train.py" + (f"; use {option}" if option else ""))
+        if key in out:
+            raise ValueError(f"--env-kwarg {key}: given twice")
+        try:
+            out[key] = json.loads(value)
+        except ValueError as e:
+            raise ValueError(f"--env-kwarg {key}: not a JSON value ({e}); strings need quotes, e.g. {key}='\"name\"'") from None
+        if isinstance(out[key], list):     # JSON has no tuples; the range arguments take (low, high)
+            out[key] = tuple(out[key])
+    return out
+
+
+def check_env_kwargs(env_id: str, action_mode: str, env_kwargs: dict[str, Any]) -> None:
+    """Build one env with the arguments (cheap: nothing is simulated before a reset), so that an
+    unknown name or a bad value fails now, with the env's own message naming the argument."""
+    if not env_kwargs:
+        return
+    from rotor_gym.sb3 import RotorVecEnv
+
+    try:
+        RotorVecEnv(env_id, num_envs=1, seed=0, action_mode=action_mode, **env_kwargs).close()
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"--env-kwarg: {env_id} refuses {sorted(env_kwargs)}: {e}") from None
+
+
+def hyperparam_env(env_id: str) -> str:
+    return HYPERPARAM_ENV.get(env_id, env_id)
+
+
 def model_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
     """Hyperparameter file entry -> SB3 constructor arguments (names mapped, nothing evaluated)."""
     import numpy as np
@@ -155,7 +210,8 @@ def base_record(args: argparse.Namespace, argv: list[str] | None, hp: dict[str, 
         "algo": args.algo, "library": args.library, "env_id": args.env, "action_mode": args.action_mode,
         "timesteps": args.timesteps, "seed": args.seed, "train_env_seeds": [train_seeds.start, train_seeds.stop - 1],
         "eval_callback_seeds": [eval_seeds.start, eval_seeds.stop - 1], "n_envs": n_envs,
-        "hyperparameters": hp, "command": " ".join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:])),
+        "hyperparameters": hp, "hyperparameters_entry": hyperparam_env(args.env), "env_kwargs": args.env_kwargs,
+        "command": " ".join([Path(sys.argv[0]).name] + (argv if argv is not None else sys.argv[1:])),
         "env_config": {k: (v if isinstance(v, (int, float, str, bool, type(None), list, tuple, dict)) else repr(v))
                        for k, v in dict(env_args).items()},
         "versions": {"rotor_gym": rotor_gym.__version__, "stable_baselines3": stable_baselines3.__version__,
@@ -185,7 +241,7 @@ def train_sb3(args: argparse.Namespace, argv: list[str] | None, out: Path) -> di
     from agents.learners.sb3_timing import instrument
     from rotor_gym.sb3 import RotorVecEnv
 
-    hp = load_hyperparams(args.algo, args.env)
+    hp = load_hyperparams(args.algo, hyperparam_env(args.env))
     hp.update(args.overrides)
     n_envs = args.n_envs or int(hp.get("n_envs", 8))
     if not 1 <= n_envs <= MAX_N_ENVS:
@@ -194,7 +250,7 @@ def train_sb3(args: argparse.Namespace, argv: list[str] | None, out: Path) -> di
     train_seeds = range(base, base + n_envs)
     eval_seeds_cb = range(base + 500, base + 500 + 4)
     assert_disjoint(list(train_seeds) + list(eval_seeds_cb), [EVAL_SEED_BASE])
-    env_kwargs = {"action_mode": args.action_mode}
+    env_kwargs = {"action_mode": args.action_mode, **args.env_kwargs}
     inner = RotorVecEnv(args.env, num_envs=n_envs, seed=base, **env_kwargs)
     venv = VecMonitor(inner, filename=str(out / "monitor.csv"), info_keywords=("is_success",))
     eval_env = VecMonitor(RotorVecEnv(args.env, num_envs=4, seed=eval_seeds_cb.start, **env_kwargs))
@@ -236,7 +292,7 @@ def train_native(args: argparse.Namespace, argv: list[str] | None, out: Path) ->
     from agents.learners import policy_file
     from agents.learners.common import EpisodeLog, evaluate
 
-    hp = load_native_hyperparams(args.algo, args.env)
+    hp = load_native_hyperparams(args.algo, hyperparam_env(args.env))
     hp.update(args.overrides)
     if args.n_envs is not None:
         hp["n_envs"] = args.n_envs
@@ -247,7 +303,7 @@ def train_native(args: argparse.Namespace, argv: list[str] | None, out: Path) ->
     train_seeds = range(base, base + n_envs)
     eval_seeds = range(base + 500, base + 500 + args.eval_episodes)
     assert_disjoint(list(train_seeds) + list(eval_seeds), [EVAL_SEED_BASE])
-    env_kwargs = {"action_mode": args.action_mode}
+    env_kwargs = {"action_mode": args.action_mode, **args.env_kwargs}
     venv = gym.make_vec(args.env, num_envs=n_envs, **env_kwargs)
     log = EpisodeLog(n_envs, out / "monitor.csv", args.env)
     if args.algo == "ppo":

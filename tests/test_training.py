@@ -322,3 +322,37 @@ def test_shipped_native_policy_loads_without_warning_and_compare_parses_it():
     assert action.shape == (6,) and np.all(np.abs(action) <= 1.0)
     (lqr, learned), = [compare.parse_policies(f"lqr,{path}")]
     assert learned.name == "ppo-drop-residual-native" and learned.action_mode == "residual"
+
+
+@pytest.mark.parametrize("item, message", [
+    ("bogus=1", "unexpected keyword argument 'bogus'"),
+    ("reset_bank=-1", "'reset_bank'"),
+    ('reward_weights={"forc": 1}', "'reward_weights.forc'"),
+    ('reward_weights={"force": "x"}', "'reward_weights.force'"),
+    ("reset_bank=abc", "--env-kwarg reset_bank: not a JSON value"),
+    ("action_mode=1", "use --action-mode"),
+    ("reset_bank", "expected KEY=VALUE"),
+])
+def test_bad_env_kwarg_is_refused_before_training(item, message, capsys, tmp_path):
+    from agents import train
+
+    with pytest.raises(SystemExit) as e:
+        train.parse_args(["--env", "RotorDrop-v1", "--env-kwarg", item, "--out", str(tmp_path / "x")])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--env-kwarg" in err and message in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_env_kwargs_reach_training_and_evaluation_envs_on_v1(tmp_path):
+    out = tmp_path / "v1"
+    run_train(out, "--env", "RotorDrop-v1", "--n-envs", "4", "-H", "n_steps=64", "--timesteps", "256",
+              "--eval-freq", "256", "--env-kwarg", "reset_bank=4", "--env-kwarg", 'reward_weights={"force": 3.0}',
+              "--env-kwarg", "power_loss_range_s=[0.02, 0.03]")
+    record = json.loads((out / "run.json").read_text())
+    assert record["env_id"] == "RotorDrop-v1" and record["hyperparameters_entry"] == "RotorDrop-v0"
+    assert record["env_kwargs"] == {"reset_bank": 4, "reward_weights": {"force": 3.0}, "power_loss_range_s": [0.02, 0.03]}
+    cfg = record["env_config"]
+    assert cfg["integrator"] == "modal" and cfg["reset_bank"] == 4 and cfg["reward_weights"]["force"] == 3.0
+    assert cfg["reward_weights"]["levitated"] == 1.0 and list(cfg["power_loss_range_s"]) == [0.02, 0.03]
+    assert (out / "evaluations.npz").is_file() and (out / "model.zip").is_file()
