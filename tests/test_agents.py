@@ -86,5 +86,5 @@ def test_shipped_policies_have_their_run_records():
     assert shipped, "compare.py's default needs at least one shipped policy"
     for model in shipped:
         record = json.loads(model.with_name("run.json").read_text())
-        assert record["env_id"] == "RotorDrop-v0" and record["command"].startswith("train.py")
+        assert record["env_id"] in ("RotorDrop-v0", "RotorDrop-v1") and record["command"].startswith("train.py")
         assert model.stat().st_size < 1_000_000      # small files
