@@ -42,7 +42,6 @@ type C64 = Complex<f64>;
 pub struct ModalFlight {
     /// The contact map whose basis (and unbalance response) ζ refers to.
     basis: Arc<ModalStepper>,
-    period: f64,
     /// e^{Λτ} per block, τ = T/K.
     rotation: Vec<(f64, f64)>,
     /// τ φ₁(Λτ) β (2n × (1 + m)): the constant input of a sub-interval per unit input.
@@ -97,15 +96,11 @@ impl ModalFlight {
         }
         let finite = rotation.iter().all(|(c, s)| c.is_finite() && s.is_finite()) && g_const.iter().all(|v| v.is_finite());
         let turn = C64::new(0.0, spin * tau).exp();
-        finite.then_some(Self { basis, period, rotation, g_const, clearance, turn })
+        finite.then_some(Self { basis, rotation, g_const, clearance, turn })
     }
 
     pub fn basis(&self) -> &Arc<ModalStepper> {
         &self.basis
-    }
-
-    pub fn period(&self) -> f64 {
-        self.period
     }
 
     /// Sets `ws.zeta` to ζ(t₀ + T) from `zeta0` = ζ(t₀) holding `currents`, if the TDB centres
@@ -154,15 +149,6 @@ impl ModalFlight {
     pub fn heap_bytes(&self, holders: usize) -> usize {
         let f = std::mem::size_of::<f64>();
         apportioned((self.g_const.len() + 2 * self.rotation.len() + self.clearance.len()) * f, holders)
-    }
-
-    /// Bytes read per period: the rotations, the input columns and the output rows of the basis
-    /// (positions, velocities, sensors).
-    pub fn bytes_per_period(&self, n_sensors: usize) -> usize {
-        let (out_t, unb_out) = self.basis.outputs_t();
-        let f = std::mem::size_of::<f64>();
-        (self.g_const.len() + 2 * self.rotation.len() + out_t.len() + 2 * unb_out.len() + n_sensors * (out_t.nrows() + 2)) * f
-            + self.rotation.len() * std::mem::size_of::<(usize, bool)>()
     }
 }
 

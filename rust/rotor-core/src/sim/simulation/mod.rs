@@ -96,14 +96,6 @@ impl SharedMaps {
         let flight = self.flight.iter().map(|(_, m)| Arc::as_ptr(m) as usize);
         modal.chain(flight).chain(self.free_flight.iter().map(|(_, m)| Arc::as_ptr(m) as usize)).collect()
     }
-
-    pub fn len(&self) -> usize {
-        self.modal.len() + self.flight.len() + self.free_flight.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 }
 
 /// A [`ModalKey`] and the control period's bits: a modal free-flight map.
@@ -134,8 +126,6 @@ pub(super) struct ModalUse {
     /// The end force of the step before (extrapolated Newton start) and the start itself.
     pub(super) f_before: DVector<f64>,
     pub(super) f_guess: DVector<f64>,
-    pub(super) x: DVector<f64>,
-    pub(super) x_work: DVector<f64>,
     pub(super) contact: ContactWork,
 }
 
@@ -148,7 +138,7 @@ impl FlightUse {
 impl ModalUse {
     /// Own buffers plus this holder's share of the map.
     fn heap_bytes(&self) -> usize {
-        let vectors = self.zeta.len() + self.y.len() + self.const_input.len() + self.f_start.len() + self.f_before.len() + self.f_guess.len() + self.x.len() + self.x_work.len();
+        let vectors = self.zeta.len() + self.y.len() + self.const_input.len() + self.f_start.len() + self.f_before.len() + self.f_guess.len();
         vectors * std::mem::size_of::<f64>() + self.contact.heap_bytes() + self.map.heap_bytes(Arc::strong_count(&self.map))
     }
 }
@@ -512,7 +502,8 @@ impl Simulation {
             self.plant = Arc::new(plant);
             let held = self.run.currents.clone();
             self.set_currents(&held)?;
-            let (q, v) = (self.run.state.q.clone(), self.run.state.v.clone());
+            // (From a modal state too: `run.state` is stale there.)
+            let (q, v) = self.generalised_state();
             self.set_state(q, v);
         }
         self.noise = (variation.sensor_noise_m > 0.0).then(|| Normal::new(0.0, variation.sensor_noise_m).expect("validated"));

@@ -251,9 +251,7 @@ impl Simulation {
         let period = self.options.control_period;
         let h = period / substeps as f64;
         let key = self.modal_key(h);
-        if self.run.modal.as_ref().is_some_and(|m| m.key != key) {
-            self.sync_state();
-        }
+        self.sync_state_unless(key);
         self.ensure_modal(h)?;
         self.ensure_flight(key, period)?;
         let mut fl = self.flight.take().expect("ensure_flight succeeded");
@@ -343,6 +341,13 @@ impl Simulation {
         }
     }
 
+    /// Leaves a modal state of another map than `key` (a new speed, fault mode or step).
+    fn sync_state_unless(&mut self, key: ModalKey) {
+        if self.run.modal.as_ref().is_some_and(|m| m.key != key) {
+            self.sync_state();
+        }
+    }
+
     /// `tdb_u`, `tdb_w` and the sensors from the modal state.
     fn read_modal_outputs(&mut self) {
         let unbalance = self.unbalance_phasor(self.run.time);
@@ -393,9 +398,7 @@ impl Simulation {
             return None;
         }
         let h = self.options.control_period / substeps as f64;
-        if self.run.modal.as_ref().is_some_and(|m| m.key != self.modal_key(h)) {
-            self.sync_state();
-        }
+        self.sync_state_unless(self.modal_key(h));
         self.ensure_modal(h)?;
         let saved = self.run.clone();
         match self.modal_substeps(h, substeps) {
@@ -426,7 +429,7 @@ impl Simulation {
         let (dim, n_c) = (2 * self.shared.structure.n(), map.n_contact());
         let z = DVector::zeros;
         self.modal = Some(Box::new(ModalUse {
-            key, map, zeta: z(dim), y: z(2 * n_c), const_input: z(dim), f_start: z(n_c), f_before: z(n_c), f_guess: z(n_c), x: z(dim), x_work: z(dim),
+            key, map, zeta: z(dim), y: z(2 * n_c), const_input: z(dim), f_start: z(n_c), f_before: z(n_c), f_guess: z(n_c),
             contact: ContactWork::new(n_c),
         }));
         Some(())
@@ -468,8 +471,6 @@ impl Simulation {
         let result = self.modal_substeps_with(&mut mu, h, substeps);
         if matches!(result, Ok(true)) {
             // The state stays modal (no transform back): the next period goes on from ζ.
-            let unbalance = self.unbalance_phasor(self.run.time);
-            mu.map.sensors(&mu.zeta, unbalance, &mut self.modal_sensors);
             match &mut self.run.modal {
                 Some(m) => {
                     m.key = mu.key;
