@@ -6,8 +6,9 @@
 
 Suites (agents/scenarios.py): ``standard`` (alias ``full``, the default): speed 50/100/150 Hz x
 unbalance 0/500/1000 g mm x power loss short (50 ms) / long (150 ms) x unbalance phase
-0/90/180/270 deg = 72 episodes; ``hard``: 48 episodes at 120-150 Hz, 500-1500 g mm, 0.1-0.5 s;
-``quick``: the standard suite at phase 0 plus the first 6 hard scenarios (24); or ``FILE.json``, a
+0/90/180/270 deg = 72 episodes; ``hard``: 48 episodes at 120-150 Hz, 500-1500 g mm, 0.1-0.5 s,
+with model mismatch drawn per episode (``agents.scenarios.MISMATCH``); ``hard-nominal``: the same
+48 without mismatch; ``quick``: the standard suite at phase 0 plus the first 6 hard scenarios (24); or ``FILE.json``, a
 list of reset-option objects with an optional ``"seed"``. Every scenario has its own held-out
 seed (standard: ``EVAL_SEED_BASE + i``), disjoint from every training seed (asserted), so sensor
 noise and everything else is identical for every policy and every run.
@@ -388,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
                                                       "default: lqr and every agents/policies/*/model.zip")
     ap.add_argument("--scenarios", default="standard", metavar="|".join(TIERS) + "|FILE.json",
                     help="suite: standard (= full, 72 episodes, default), hard (48, 120-150 Hz, 500-1500 g mm, "
-                         "0.1-0.5 s), quick (a subset of each, 24), or a JSON list of reset-option objects with an "
+                         "0.1-0.5 s, model mismatch per episode), hard-nominal (the same without mismatch), quick (a subset of each, 24), or a JSON list of reset-option objects with an "
                          "optional 'seed' (agents/scenarios.py)")
     ap.add_argument("--limit", type=int, default=None, help="only the first N scenarios of the suite")
     ap.add_argument("--perturb-phase-deg", type=float, default=0.0,

@@ -15,9 +15,18 @@ Seeds (all ≥ ``EVAL_SEED_BASE``, disjoint from every training seed, asserted):
 The ``hard`` tier (48 scenarios) covers the band where the closed loop's least-damped mode
 (≈ 135 Hz) meets the running speed: speeds 120–150 Hz evenly (0.64 Hz apart), unbalance
 500–1500 g mm, power loss 0.1–0.5 s, phase 0–360°, the last three from a Kronecker
-(golden-ratio) low-discrepancy sequence — deterministic on every platform and NumPy version.
-Model mismatch (domain randomisation) is not part of it yet: the env has no randomisation
-options so far.
+(golden-ratio) low-discrepancy sequence — deterministic on every platform and NumPy version —
+and model mismatch drawn per episode (:data:`MISMATCH`: the env's domain-randomisation ranges,
+drawn in Rust from the plant stream of the scenario's seed, so the same on every run; the
+controllers keep the nominal model). ``hard-nominal`` is the same 48 scenarios and seeds
+without mismatch (the hard tier of the first runs, kept for continuity): the plant stream is
+separate from the episode's, so speed, unbalance, phase, loss and sensor-noise seed are equal
+and the two tiers pair episode by episode.
+
+Calibration (docs/results.md, "Hard tier with model mismatch"): the ranges were fixed before
+any run from the issue's examples and typical AMB tolerances (k_i, k_s ±10 %, i_max ±10 %,
+sensor bias ±5 µm = 2.5 % of the 0.2 mm clearance, noise up to 2 µm, TDB support ±30 %,
+μ_d 0.05–0.2); the strongest classical baseline must succeed in 30–80 % of the tier.
 """
 
 from __future__ import annotations
@@ -31,7 +40,7 @@ from typing import Any
 from agents.common import EVAL_SEED_BASE, TRAIN_SEED_LIMIT
 from rotor_gym.envs.config import reset_option_keys
 
-TIERS = ("standard", "full", "hard", "quick")
+TIERS = ("standard", "full", "hard", "hard-nominal", "quick")
 HARD_SEED_OFFSET = 100_000
 FILE_SEED_OFFSET = 200_000
 #: Reset option names a scenario may set (the env's ``reset(options=...)`` keys).
@@ -56,7 +65,7 @@ class Scenario:
     def seed(self) -> int:
         if self.seed_override is not None:
             return self.seed_override
-        offset = {"standard": 0, "hard": HARD_SEED_OFFSET}.get(self.tier, FILE_SEED_OFFSET)
+        offset = {"standard": 0, "hard": HARD_SEED_OFFSET, "hard-nominal": HARD_SEED_OFFSET}.get(self.tier, FILE_SEED_OFFSET)
         return EVAL_SEED_BASE + offset + self.index
 
     @property
@@ -82,14 +91,30 @@ def standard_suite(phases: tuple[float, ...] = (0.0, 90.0, 180.0, 270.0)) -> lis
     return out
 
 
-def hard_suite(n: int = 48) -> list[Scenario]:
-    """See the module docs."""
+#: Model mismatch of the ``hard`` tier: domain-randomisation ranges (env argument names), drawn
+#: per episode by the env (units: scales of the rotor file's value, m, friction coefficient).
+MISMATCH: dict[str, tuple[float, float]] = {
+    "amb_current_stiffness_scale_range": (0.9, 1.1),
+    "amb_negative_stiffness_scale_range": (0.9, 1.1),
+    "amb_max_current_scale_range": (0.9, 1.1),
+    "sensor_bias_range_m": (-5e-6, 5e-6),
+    "sensor_noise_range_m": (0.0, 2e-6),
+    "tdb_support_stiffness_scale_range": (0.7, 1.3),
+    "tdb_support_damping_scale_range": (0.7, 1.3),
+    "tdb_friction_dynamic_range": (0.05, 0.2),
+}
+
+
+def hard_suite(n: int = 48, mismatch: bool = True) -> list[Scenario]:
+    """See the module docs (``mismatch=False``: the ``hard-nominal`` tier)."""
     golden = (0.6180339887498949, 0.4142135623730951, 0.7320508075688772)  # frac(phi), frac(sqrt2), frac(sqrt3)
+    extra = tuple(sorted(MISMATCH.items())) if mismatch else ()
+    tier = "hard" if mismatch else "hard-nominal"
     out = []
     for k in range(n):
         u = [math.modf((k + 1) * g)[0] for g in golden]
         out.append(Scenario(k, round(120.0 + 30.0 * k / (n - 1), 6), round(500.0 + 1000.0 * u[0], 3),
-                            round(0.1 + 0.4 * u[1], 4), round(360.0 * u[2], 3), tier="hard"))
+                            round(0.1 + 0.4 * u[1], 4), round(360.0 * u[2], 3), tier=tier, extra=extra))
     return out
 
 
@@ -143,6 +168,8 @@ def scenario_suite(kind: str) -> list[Scenario]:
         return standard_suite()
     if kind == "hard":
         return hard_suite()
+    if kind == "hard-nominal":
+        return hard_suite(mismatch=False)
     if kind == "quick":
         return quick_suite()
     if kind.endswith(".json"):

@@ -22,6 +22,7 @@ WIDE = {
     "tdb_support_stiffness_scale_range": (0.7, 1.3),
     "tdb_support_damping_scale_range": (0.7, 1.3),
     "tdb_friction_dynamic_range": (0.05, 0.2),
+    "amb_negative_stiffness_scale_range": (0.9, 1.1),
 }
 #: info key -> (constructor argument, entries per env) for the paper rotor (3 AMBs, 3 TDBs).
 INFO = {
@@ -32,6 +33,7 @@ INFO = {
     "tdb_support_stiffness_scale": ("tdb_support_stiffness_scale_range", 3),
     "tdb_support_damping_scale": ("tdb_support_damping_scale_range", 3),
     "tdb_friction_dynamic": ("tdb_friction_dynamic_range", 3),
+    "amb_negative_stiffness_scale": ("amb_negative_stiffness_scale_range", 3),
 }
 #: The same values written explicitly at the nominal plant (paper: mu_d = 0.1, noise 0.1 um).
 EXPLICIT_NOMINAL = {
@@ -42,6 +44,7 @@ EXPLICIT_NOMINAL = {
     "tdb_support_stiffness_scale_range": 1.0,
     "tdb_support_damping_scale_range": 1.0,
     "tdb_friction_dynamic_range": 0.1,
+    "amb_negative_stiffness_scale_range": 1.0,
 }
 
 
@@ -63,6 +66,7 @@ def test_defaults_report_the_nominal_plant():
     _, info = env.reset(seed=0)
     assert np.array_equal(info["amb_current_stiffness_scale"], np.ones(3))
     assert np.array_equal(info["amb_max_current_scale"], np.ones(3))
+    assert np.array_equal(info["amb_negative_stiffness_scale"], np.ones(3))
     assert np.array_equal(info["sensor_bias_m"], np.zeros(6))
     assert info["sensor_noise_m"] == 1e-7
     assert np.array_equal(info["tdb_support_stiffness_scale"], np.ones(3))
@@ -103,7 +107,7 @@ def test_a_reset_option_fixes_exactly_that_value():
     _, free = env.reset(seed=4)
     options = {"amb_current_stiffness_scale": 1.07, "amb_max_current_scale": 0.9, "sensor_bias_m": 2e-6,
                "sensor_noise_m": 2.5e-7, "tdb_support_stiffness_scale": 1.25, "tdb_support_damping_scale": 0.75,
-               "tdb_friction_dynamic": 0.15}
+               "tdb_friction_dynamic": 0.15, "amb_negative_stiffness_scale": 0.95}
     _, info = env.reset(seed=4, options=options)
     for key, value in options.items():
         assert np.all(np.asarray(info[key]) == value), (key, info[key])
@@ -178,11 +182,34 @@ def test_the_current_gain_and_bias_change_the_levitated_state():
     assert not np.allclose(biased["tdb_y_m"], nominal["tdb_y_m"], rtol=0, atol=1e-7)
 
 
+def test_the_negative_stiffness_scale_pulls_the_rotor_off_centre_faster():
+    """k_s scale: with the currents cut (direct mode, action 0) from the static levitation, gravity
+    and the negative stiffness γ k_s pull the rotor towards the TDBs; with a larger γ it has
+    fallen further after the same time (the open-loop instability grows as sqrt(γ k_s / m)).
+    Both envs report γ in info."""
+    kw = {"speed_range_hz": 50.0, "unbalance_range_gmm": 0.0, "power_loss_range_s": 0.0, "sensor_noise_m": 0.0,
+          "settle_time_s": 0.0, "power_loss_in_reset": False, "action_mode": "direct"}
+
+    def fall_m(gamma: float) -> float:
+        env = RotorDropEnv(**kw)
+        _, info = env.reset(seed=0, options={"amb_negative_stiffness_scale": gamma})
+        assert np.all(info["amb_negative_stiffness_scale"] == gamma)
+        y0 = np.asarray(info["tdb_y_m"])
+        for _ in range(3):   # 3 ms: still clear of the TDBs (first contact after ~5 ms)
+            *_, info = env.step(np.zeros(6, dtype=np.float32))
+            assert np.max(info["tdb_force_n"]) == 0.0
+        return float(np.mean(y0 - np.asarray(info["tdb_y_m"])))
+
+    weak, nominal, strong = (fall_m(g) for g in (0.8, 1.0, 1.25))
+    assert 0.0 < weak < nominal < strong, (weak, nominal, strong)
+
+
 @pytest.mark.parametrize("kwargs, name, expected", [
     ({"amb_current_stiffness_scale_range": (1.1, 0.9)}, "amb_current_stiffness_scale_range", "lo <= hi"),
     ({"amb_max_current_scale_range": (-0.5, 1.0)}, "amb_max_current_scale_range", "0 < lo"),
     ({"tdb_support_stiffness_scale_range": float("nan")}, "tdb_support_stiffness_scale_range", ""),
     ({"tdb_support_damping_scale_range": 0.0}, "tdb_support_damping_scale_range", "0 < lo"),
+    ({"amb_negative_stiffness_scale_range": (0.9, 11.0)}, "amb_negative_stiffness_scale_range", "<= 10"),
     ({"sensor_bias_range_m": (-1.0, 1.0)}, "sensor_bias_range_m", "(m)"),
     ({"sensor_noise_range_m": (-1e-7, 1e-7)}, "sensor_noise_range_m", "0 <= lo"),
     ({"tdb_friction_dynamic_range": (0.05, 0.5)}, "tdb_friction_dynamic_range", "mu_s"),

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agents.common import EVAL_SEED_BASE, TRAIN_SEED_LIMIT, assert_disjoint  # noqa: E402
-from agents.scenarios import hard_suite, load_suite, quick_suite, scenario_suite, standard_suite  # noqa: E402
+from agents.scenarios import MISMATCH, hard_suite, load_suite, quick_suite, scenario_suite, standard_suite  # noqa: E402
 from agents.stats import mean_ci, paired  # noqa: E402
 
 
@@ -34,6 +34,12 @@ def test_tiers_have_their_sizes_ranges_and_disjoint_held_out_seeds():
     seeds = [s.seed for s in standard + hard]
     assert len(set(seeds)) == len(seeds)
     assert_disjoint(range(TRAIN_SEED_LIMIT), seeds)
+    # hard = hard-nominal (same values and seeds: they pair episode by episode) + the mismatch ranges.
+    nominal = scenario_suite("hard-nominal")
+    assert [s.seed for s in nominal] == [s.seed for s in hard]
+    for a, b in zip(hard, nominal):
+        assert a.options() == {**b.options(), **MISMATCH}
+    assert all(not s.extra for s in nominal)
     # quick = the earlier quick suite (phase 0, its seeds EVAL_SEED_BASE + 0..17) + 6 hard scenarios.
     assert [s.seed for s in quick] == [EVAL_SEED_BASE + i for i in range(18)] + [s.seed for s in hard[:6]]
     assert [s.options() for s in quick[:18]] == [s.options() for s in standard if s.phase_deg == 0.0]
@@ -65,7 +71,7 @@ def test_bad_suite_files_name_the_entry_and_key(tmp_path, content, match):
 
 
 def test_unknown_tier_is_an_error():
-    with pytest.raises(ValueError, match="expected one of standard, full, hard, quick or a FILE.json"):
+    with pytest.raises(ValueError, match="expected one of standard, full, hard, hard-nominal, quick or a FILE.json"):
         scenario_suite("medium")
 
 

@@ -83,7 +83,7 @@ def test_reset_options_and_their_aliases_come_from_the_schema():
     keys = set(reset_option_keys())
     schema = json.loads(_core.reset_options_schema())
     ranges = {k for k in schema["properties"] if k != "fault_mode"}
-    plant = {"amb_current_stiffness_scale", "amb_max_current_scale", "sensor_bias_m", "sensor_noise_m",
+    plant = {"amb_current_stiffness_scale", "amb_max_current_scale", "amb_negative_stiffness_scale", "sensor_bias_m", "sensor_noise_m",
              "tdb_support_stiffness_scale", "tdb_support_damping_scale", "tdb_friction_dynamic"}
     plant_ranges = {"sensor_bias_range_m", "sensor_noise_range_m"} | {k + "_range" for k in plant if not k.endswith("_m")}
     assert ranges == {"speed_range_hz", "unbalance_range_gmm", "phase_range_deg", "power_loss_range_s"} | plant_ranges

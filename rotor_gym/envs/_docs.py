@@ -73,7 +73,8 @@ REWARDS = """
     ``is_success``, the episode's ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``,
     ``reset_bank_entry`` (the reset-bank entry the episode started from, -1 for a direct reset),
     and the episode's simulated plant (domain randomisation; nominal by default):
-    ``amb_current_stiffness_scale`` and ``amb_max_current_scale`` (per AMB), ``sensor_bias_m`` (per
+    ``amb_current_stiffness_scale``, ``amb_negative_stiffness_scale`` and ``amb_max_current_scale``
+    (per AMB), ``sensor_bias_m`` (per
     sensor channel, m), ``sensor_noise_m`` (m), ``tdb_support_stiffness_scale``,
     ``tdb_support_damping_scale`` and ``tdb_friction_dynamic`` (mu_d; per TDB).
 """

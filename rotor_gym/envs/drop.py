@@ -38,7 +38,8 @@ DOC = """Catch a dropped, spinning rotor on its touchdown bearings and re-levita
     ``unbalance_range_gmm``, ``phase_range_deg``, ``power_loss_range_s`` (a number fixes the
     value) or the aliases ``speed_hz``, ``unbalance_gmm``, ``phase_deg``, ``power_loss_s``, and
     ``fault_mode``; and any plant range (domain randomisation, below) by its argument name or
-    the name without ``_range`` (``amb_current_stiffness_scale``, ``amb_max_current_scale``,
+    the name without ``_range`` (``amb_current_stiffness_scale``, ``amb_negative_stiffness_scale``,
+    ``amb_max_current_scale``,
     ``sensor_bias_m``, ``sensor_noise_m``, ``tdb_support_stiffness_scale``,
     ``tdb_support_damping_scale``, ``tdb_friction_dynamic``).
 

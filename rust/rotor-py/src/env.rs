@@ -192,6 +192,7 @@ fn outputs(batch: &Batch) -> Outputs {
         // The simulated plant (domain randomisation; rotor_core::env::randomisation).
         ("amb_current_stiffness_scale", F64PerTdb(per_tdb(n, n_amb, |i, j| d(i).amb_current_stiffness_scale[j]))),
         ("amb_max_current_scale", F64PerTdb(per_tdb(n, n_amb, |i, j| d(i).amb_max_current_scale[j]))),
+        ("amb_negative_stiffness_scale", F64PerTdb(per_tdb(n, n_amb, |i, j| d(i).amb_negative_stiffness_scale[j]))),
         ("sensor_bias_m", F64PerTdb(per_tdb(n, 2 * n_amb, |i, j| d(i).sensor_bias_m[j]))),
         ("sensor_noise_m", F64(per_env(n, |i| d(i).sensor_noise_m))),
         ("tdb_support_stiffness_scale", F64PerTdb(per_tdb(n, k, |i, j| d(i).tdb_support_stiffness_scale[j]))),

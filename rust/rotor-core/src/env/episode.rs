@@ -97,6 +97,10 @@ pub struct ResetOptions {
     #[serde(alias = "tdb_friction_dynamic", with = "range_arg::option")]
     #[schemars(with = "Option<RangeArg>", extend("aliases" = ["tdb_friction_dynamic"]))]
     pub tdb_friction_dynamic_range: Option<Range>,
+    /// Scale of the AMB negative stiffness k_s (per AMB).
+    #[serde(alias = "amb_negative_stiffness_scale", with = "range_arg::option")]
+    #[schemars(with = "Option<RangeArg>", extend("aliases" = ["amb_negative_stiffness_scale"]))]
+    pub amb_negative_stiffness_scale_range: Option<Range>,
 }
 
 impl ResetOptions {
@@ -428,6 +432,9 @@ impl Episode {
         // The entry's period maps (if built in this process) go to this env's caches first: no
         // eigen-decomposition at its speed (bitwise the maps it would build).
         if let Some(maps) = bank.entry_maps(i as usize) {
+            // The entry's plant first: a k_s of its own means a model of its own, and the maps
+            // go to that model's caches (adopt_maps takes only maps of the same K).
+            self.sim.set_plant(&self.plant_of(&entry))?;
             self.sim.adopt_maps(maps);
         }
         // The entry's plant (and plant stream) come with it: the state is exactly its seed's.
@@ -490,15 +497,26 @@ impl Episode {
         EpisodeSnapshot { sim: self.sim.snapshot(), baseline: self.baseline.state().iter().copied().collect(), run: self.run.clone() }
     }
 
+    /// The plant of a snapshot, completed for snapshots from before a parameter existed (no
+    /// plant at all, or no k_s scale: the nominal values).
+    fn plant_of(&self, s: &EpisodeSnapshot) -> PlantVariation {
+        let mut plant = s.run.plant.clone();
+        if plant == PlantVariation::default() {
+            plant = PlantVariation::nominal(self.sim.rotor(), self.config.sensor_noise_m);
+        }
+        if plant.amb_negative_stiffness_scale.is_empty() {
+            plant.amb_negative_stiffness_scale = vec![1.0; self.sim.rotor().ambs.len()];
+        }
+        plant
+    }
+
     /// Restores a snapshot of an episode with the same configuration and rotor.
     pub fn restore(&mut self, mut s: EpisodeSnapshot) -> Result<(), RotorError> {
         let (r, mine) = (&s.run, &self.run);
         if r.obs.len() != mine.obs.len() || r.sensors.len() != mine.sensors.len() || r.impacts_before_power.len() != mine.impacts_before_power.len() {
             return Err(RotorError::InvalidArgument { name: "snapshot", expected: "a snapshot of this environment (observation and sensor sizes)".into(), got: "a different one".into() });
         }
-        if s.run.plant == PlantVariation::default() {
-            s.run.plant = PlantVariation::nominal(self.sim.rotor(), self.config.sensor_noise_m);
-        }
+        s.run.plant = self.plant_of(&s);
         // The plant first: the simulation's restore then overwrites the whole state, so the
         // restored episode continues bitwise (set_plant recomputes the acceleration).
         self.sim.set_plant(&s.run.plant)?;
@@ -1003,29 +1021,34 @@ mod tests {
     }
 
     /// A bank entry keeps its period maps alive, so an episode restored from it uses those very
-    /// maps (no eigen-decomposition at its speed) and still steps bitwise as the direct reset.
+    /// maps (no eigen-decomposition at its speed) and still steps bitwise as the direct reset;
+    /// also when the entry's plant has a k_s of its own (a model of its own, sim::plant).
     #[test]
     fn banked_episodes_reuse_the_maps_the_entry_keeps() {
-        let modal = |n| EnvConfig { action_mode: ActionMode::Residual, integrator: crate::sim::options::Integrator::Modal, ..bank_config(n, 0.0) };
-        let mut first = episode(modal(2));
-        first.reset(Some(5), &ResetOptions::default()).unwrap();
-        let i = first.params().bank_entry.unwrap() as usize;
-        let bank = first.reset_bank().unwrap().clone();
-        let kept = bank.entry_maps(i).expect("built in this process").addresses();
-        assert!(kept.len() >= 3, "the entry keeps its modal maps (contact, flight and its basis): {}", kept.len());
-        // A new env of the same configuration (its own model and caches) shares the bank.
-        let mut banked = episode(modal(2));
-        banked.reset(Some(5), &ResetOptions::default()).unwrap();
-        assert_eq!(banked.params().bank_entry, Some(i as u64));
-        let mut direct = episode(modal(0));
-        direct.reset(Some(entry_seed(i as u64)), &ResetOptions::default()).unwrap();
-        for step in 0..40 {
-            banked.step(&[0.0; 6]);
-            direct.step(&[0.0; 6]);
-            assert_eq!(bits(banked.obs()), bits(direct.obs()), "step {step}");
+        let own_ks = Randomisation { amb_negative_stiffness_scale_range: [0.9, 1.1], ..Randomisation::default() };
+        for randomisation in [Randomisation::default(), own_ks] {
+            let modal = |n| EnvConfig { action_mode: ActionMode::Residual, integrator: crate::sim::options::Integrator::Modal, randomisation, ..bank_config(n, 0.0) };
+            let mut first = episode(modal(2));
+            first.reset(Some(5), &ResetOptions::default()).unwrap();
+            let i = first.params().bank_entry.unwrap() as usize;
+            let bank = first.reset_bank().unwrap().clone();
+            let kept = bank.entry_maps(i).expect("built in this process").addresses();
+            assert!(kept.len() >= 3, "the entry keeps its modal maps (contact, flight and its basis): {}", kept.len());
+            // A new env of the same configuration (its own model and caches) shares the bank.
+            let mut banked = episode(modal(2));
+            banked.reset(Some(5), &ResetOptions::default()).unwrap();
+            assert_eq!(banked.params().bank_entry, Some(i as u64));
+            assert_eq!(banked.plant().amb_negative_stiffness_scale != vec![1.0; 3], randomisation != Randomisation::default());
+            let mut direct = episode(modal(0));
+            direct.reset(Some(entry_seed(i as u64)), &ResetOptions::default()).unwrap();
+            for step in 0..40 {
+                banked.step(&[0.0; 6]);
+                direct.step(&[0.0; 6]);
+                assert_eq!(bits(banked.obs()), bits(direct.obs()), "step {step}");
+            }
+            let used = banked.simulation().shared_maps().addresses();
+            assert!(used.iter().any(|p| kept.contains(p)), "the banked episode runs on a map the entry kept");
         }
-        let used = banked.simulation().shared_maps().addresses();
-        assert!(used.iter().any(|p| kept.contains(p)), "the banked episode runs on a map the entry kept");
     }
 
     /// Reset options bypass the bank: the reset is the direct one.
@@ -1161,6 +1184,7 @@ mod tests {
             tdb_support_stiffness_scale_range: [0.7, 1.3],
             tdb_support_damping_scale_range: [0.7, 1.3],
             tdb_friction_dynamic_range: Some([0.05, 0.2]),
+            amb_negative_stiffness_scale_range: [0.9, 1.1],
         }
     }
 
@@ -1218,7 +1242,9 @@ mod tests {
             let p = ep.plant().clone();
             assert!(p.amb_current_stiffness_scale.iter().all(|&x| (0.9..=1.1).contains(&x)));
             assert!(p.tdb_friction_dynamic.iter().all(|&x| (0.05..=0.2).contains(&x)));
+            assert!(p.amb_negative_stiffness_scale.iter().all(|&x| (0.9..=1.1).contains(&x) && x != 1.0));
             let (ambs, gain, tdbs, bias) = ep.simulation().plant();
+            assert_eq!(ambs[1].displacement_stiffness, ep.simulation().rotor().ambs[1].displacement_stiffness * p.amb_negative_stiffness_scale[1]);
             assert_eq!(gain[2], p.amb_current_stiffness_scale[1]);
             assert_eq!(ambs[0].max_current, ep.simulation().rotor().ambs[0].max_current * p.amb_max_current_scale[0]);
             assert_eq!(tdbs[1].support_stiffness, ep.simulation().rotor().tdbs[1].support_stiffness * p.tdb_support_stiffness_scale[1]);

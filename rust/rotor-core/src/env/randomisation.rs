@@ -1,5 +1,5 @@
 //! Domain randomisation (issue 15): per-episode ranges of the simulated plant's parameters —
-//! AMB current stiffness k_i and current limit i_max, sensor bias and noise level, TDB support
+//! AMB current stiffness k_i, negative (displacement) stiffness k_s and current limit i_max, sensor bias and noise level, TDB support
 //! stiffness k_t and damping c_t, TDB dynamic friction μ_d — drawn at each reset and applied
 //! to the simulation alone ([`crate::sim::plant`], where the physics and its exactness are
 //! documented). The controllers see the nominal model only: the baseline LQR (designed in
@@ -17,7 +17,8 @@
 //! duration, noise seed) are therefore the same with or without randomisation. Each reset
 //! draws, in this order and always all of them (so a fixed value does not shift the others):
 //! k_i scale per AMB, i_max scale per AMB, bias per sensor channel, the noise level, then
-//! k_t scale, c_t scale and μ_d per TDB. Every value is uniform in its range.
+//! k_t scale, c_t scale and μ_d per TDB, and last the k_s scale per AMB (added after the
+//! others, so that their draws did not move). Every value is uniform in its range.
 
 use super::config::{range_arg, Range, RangeArg};
 use super::episode::ResetOptions;
@@ -75,6 +76,13 @@ pub struct Randomisation {
     #[serde(with = "range_arg::option")]
     #[schemars(with = "Option<RangeArg>")]
     pub tdb_friction_dynamic_range: Option<Range>,
+    /// Domain randomisation: scale range of the AMB negative (displacement) stiffness k_s,
+    /// drawn per AMB (the plant's force is scale x k_s x + k_i i; the controllers keep the
+    /// nominal k_s). A scale other than 1 gives the simulation its own stiffness matrices and
+    /// period maps (an eigen-decomposition per speed and plant, a few ms per reset).
+    #[serde(with = "range_arg")]
+    #[schemars(with = "RangeArg")]
+    pub amb_negative_stiffness_scale_range: Range,
 }
 
 impl Default for Randomisation {
@@ -88,6 +96,7 @@ impl Default for Randomisation {
             tdb_support_stiffness_scale_range: [1.0; 2],
             tdb_support_damping_scale_range: [1.0; 2],
             tdb_friction_dynamic_range: None,
+            amb_negative_stiffness_scale_range: [1.0; 2],
         }
     }
 }
@@ -128,6 +137,7 @@ impl Randomisation {
     pub fn validate(&self) -> Result<(), RotorError> {
         check("amb_current_stiffness_scale_range", self.amb_current_stiffness_scale_range, 0.0, true, MAX_SCALE, "scale of the nominal k_i")?;
         check("amb_max_current_scale_range", self.amb_max_current_scale_range, 0.0, true, MAX_SCALE, "scale of the nominal i_max")?;
+        check("amb_negative_stiffness_scale_range", self.amb_negative_stiffness_scale_range, 0.0, true, MAX_SCALE, "scale of the nominal k_s")?;
         let b = MAX_SENSOR_BIAS_M;
         check("sensor_bias_range_m", self.sensor_bias_range_m, -b, false, b, "m")?;
         if let Some(r) = self.sensor_noise_range_m {
@@ -172,6 +182,7 @@ impl Randomisation {
             tdb_support_stiffness_scale_range: o.tdb_support_stiffness_scale_range.unwrap_or(self.tdb_support_stiffness_scale_range),
             tdb_support_damping_scale_range: o.tdb_support_damping_scale_range.unwrap_or(self.tdb_support_damping_scale_range),
             tdb_friction_dynamic_range: o.tdb_friction_dynamic_range.or(self.tdb_friction_dynamic_range),
+            amb_negative_stiffness_scale_range: o.amb_negative_stiffness_scale_range.unwrap_or(self.amb_negative_stiffness_scale_range),
         };
         r.validate()?;
         Ok(r)
@@ -193,6 +204,7 @@ impl Randomisation {
             Some(_) => mu,
             None => rotor.tdbs.iter().map(|t| t.friction_dynamic).collect(),
         };
+        let amb_negative_stiffness_scale = per(na, self.amb_negative_stiffness_scale_range);
         PlantVariation {
             amb_current_stiffness_scale,
             amb_max_current_scale,
@@ -202,6 +214,7 @@ impl Randomisation {
             tdb_support_stiffness_scale,
             tdb_support_damping_scale,
             tdb_friction_dynamic,
+            amb_negative_stiffness_scale,
         }
     }
 }
@@ -241,6 +254,7 @@ mod tests {
             tdb_support_stiffness_scale_range: [0.7, 1.3],
             tdb_support_damping_scale_range: [0.7, 1.3],
             tdb_friction_dynamic_range: Some([0.05, 0.2]),
+            amb_negative_stiffness_scale_range: [0.85, 1.15],
         };
         r.validate().unwrap();
         r.validate_for(&rotor).unwrap();
@@ -256,6 +270,7 @@ mod tests {
             assert!(inside(&p.tdb_support_stiffness_scale, [0.7, 1.3]));
             assert!(inside(&p.tdb_support_damping_scale, [0.7, 1.3]));
             assert!(inside(&p.tdb_friction_dynamic, [0.05, 0.2]));
+            assert!(inside(&p.amb_negative_stiffness_scale, [0.85, 1.15]) && p.amb_negative_stiffness_scale.len() == 3);
             ki_min = p.amb_current_stiffness_scale.iter().fold(ki_min, |m, &x| m.min(x));
             ki_max = p.amb_current_stiffness_scale.iter().fold(ki_max, |m, &x| m.max(x));
         }
@@ -271,6 +286,8 @@ mod tests {
         assert!(e.contains("'amb_current_stiffness_scale_range'") && e.contains("lo <= hi"), "{e}");
         let e = err(Randomisation { tdb_support_damping_scale_range: [-0.1, 1.0], ..Default::default() });
         assert!(e.contains("'tdb_support_damping_scale_range'") && e.contains("0 < lo"), "{e}");
+        let e = err(Randomisation { amb_negative_stiffness_scale_range: [0.0, 1.1], ..Default::default() });
+        assert!(e.contains("'amb_negative_stiffness_scale_range'") && e.contains("0 < lo"), "{e}");
         let e = err(Randomisation { sensor_noise_range_m: Some([f64::NAN, 1e-7]), ..Default::default() });
         assert!(e.contains("'sensor_noise_range_m'"), "{e}");
         let rotor = presets::load("paper").unwrap();

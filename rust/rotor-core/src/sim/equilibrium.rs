@@ -11,7 +11,7 @@ impl Simulation {
     /// (what a controller with integral action holds), for q and the 2 × n_amb currents i.
     /// Sets the state (zero velocity) and the currents; returns the currents (A).
     /// Uses the linear AMB law (also for the bias-flux model: i is small, x ≈ 0), with the
-    /// simulated plant's current gains α and limits, and its sensor bias b: the sensors then
+    /// simulated plant's negative stiffness γ k_s, current gains α and limits, and its sensor bias b: the sensors then
     /// read zero, S q + b = 0 ([`crate::sim::plant`]; the nominal plant: S q = 0).
     pub fn levitate_static(&mut self) -> Result<Vec<f64>, RotorError> {
         self.set_fault(FaultMode::None);
@@ -28,7 +28,8 @@ impl Simulation {
         for (j, amb) in self.rotor().ambs.iter().enumerate() {
             for axis in 0..2 {
                 let row = p.row(local.amb + 2 * j + axis).clone_owned();
-                k -= row.transpose() * &row * amb.displacement_stiffness;
+                // The plant's k_s (γ k_s, sim::plant); k_i is the rotor file's times the gain.
+                k -= row.transpose() * &row * plant_ambs[j].displacement_stiffness;
                 // −k_i Paᵀ column for this current
                 for r in 0..n {
                     a[(r, n + 2 * j + axis)] = -amb.current_stiffness * gain[2 * j + axis] * row[r];

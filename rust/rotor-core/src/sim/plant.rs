@@ -11,6 +11,13 @@
 //!   into force — the HHT substeps' external force, the exact free-flight period map and the
 //!   modal contact integrator, both linear in the held currents — is fed α_j sat(i), so the
 //!   maps built for the nominal k_i stay valid and their caches keep their keys.
+//! * Negative stiffness γ_j (per AMB): f = γ_j k_s x + α_j k_i sat(i). k_s sits in the stiffness
+//!   matrix K (K − γ_j k_s Paᵀ Pa on the actuator DoFs) that the HHT step matrices, the exact
+//!   free-flight maps and the modal maps are factorised for, so a plant with any γ_j ≠ 1 gets
+//!   its own model: [`super::Simulation::set_plant`] builds K for the plant's γ and gives the
+//!   simulation caches of its own (not shared with the batch's nominal simulations; a few ms of
+//!   factorisation and eigen-decomposition per speed). Exact as the nominal K is, no linearisation
+//!   around the nominal k_s.
 //! * Current limit β_j (per AMB): sat(i) = clamp(i, ±β_j i_max). The held (reported) current is
 //!   the saturated command, what an amplifier's current sensor measures.
 //! * Sensor bias b_k (per channel, m): y_k = x_k + b_k + noise; and the sensor-noise standard
@@ -18,10 +25,6 @@
 //! * TDB support stiffness and damping scales (per TDB): k_t → s_k k_t, c_t → s_c c_t in
 //!   F_s = s (k_t r_e + c_t ṙ_e) (paper Eq. 10), and the dynamic friction coefficient μ_d of
 //!   the Stribeck law ([`crate::forces::tdb::friction_coefficient`]); μ_s is kept.
-//!
-//! Not randomised: the AMB negative stiffness k_s. It sits in the stiffness matrix K that the
-//! HHT step matrices, the free-flight maps and the modal maps are factorised and cached for;
-//! scaling it per episode would need every one of those caches keyed on it.
 //!
 //! A variation of all ones, zero bias and the options' noise is the nominal plant, bitwise:
 //! x · 1.0 = x and a zero bias is not added (so −0.0 stays −0.0).
@@ -48,6 +51,10 @@ pub struct PlantVariation {
     pub tdb_support_damping_scale: Vec<f64>,
     /// Dynamic friction coefficient μ_d of each TDB (–).
     pub tdb_friction_dynamic: Vec<f64>,
+    /// γ_j: scale of the AMB negative (displacement) stiffness k_s (–; empty in variations
+    /// from before it existed: all ones).
+    #[serde(default)]
+    pub amb_negative_stiffness_scale: Vec<f64>,
 }
 
 impl PlantVariation {
@@ -62,6 +69,7 @@ impl PlantVariation {
             tdb_support_stiffness_scale: vec![1.0; nt],
             tdb_support_damping_scale: vec![1.0; nt],
             tdb_friction_dynamic: rotor.tdbs.iter().map(|t| t.friction_dynamic).collect(),
+            amb_negative_stiffness_scale: vec![1.0; na],
         }
     }
 }
@@ -69,8 +77,10 @@ impl PlantVariation {
 /// A [`PlantVariation`] resolved against the rotor: the parameter sets the force laws read.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Plant {
-    /// The AMBs with i_max scaled (k_i nominal: the gain is `current_gain`).
+    /// The AMBs with i_max and k_s scaled (k_i nominal: the gain is `current_gain`).
     pub(crate) ambs: Vec<Amb>,
+    /// γ per AMB (all ones: the nominal K).
+    pub(crate) negative_stiffness_scale: Vec<f64>,
     /// α per current channel `[AMB₀ x, AMB₀ y, …]`.
     pub(crate) current_gain: Vec<f64>,
     /// The TDBs with k_t, c_t scaled and μ_d replaced.
@@ -110,7 +120,15 @@ impl Plant {
         check("tdb_support_stiffness_scale", &v.tdb_support_stiffness_scale, nt, positive, "a positive, finite scale")?;
         check("tdb_support_damping_scale", &v.tdb_support_damping_scale, nt, positive, "a positive, finite scale")?;
         check("tdb_friction_dynamic", &v.tdb_friction_dynamic, nt, non_negative, "a friction coefficient >= 0")?;
-        let ambs = rotor.ambs.iter().zip(&v.amb_max_current_scale).map(|(a, &s)| Amb { max_current: a.max_current * s, ..a.clone() }).collect();
+        let negative_stiffness_scale = if v.amb_negative_stiffness_scale.is_empty() { vec![1.0; na] } else { v.amb_negative_stiffness_scale.clone() };
+        check("amb_negative_stiffness_scale", &negative_stiffness_scale, na, positive, "a positive, finite scale")?;
+        let ambs = rotor
+            .ambs
+            .iter()
+            .zip(&v.amb_max_current_scale)
+            .zip(&negative_stiffness_scale)
+            .map(|((a, &s), &g)| Amb { max_current: a.max_current * s, displacement_stiffness: a.displacement_stiffness * g, ..a.clone() })
+            .collect();
         let current_gain: Vec<f64> = v.amb_current_stiffness_scale.iter().flat_map(|&s| [s, s]).collect();
         let tdbs = rotor
             .tdbs
@@ -124,12 +142,17 @@ impl Plant {
             })
             .collect();
         let unit_gain = current_gain.iter().all(|&g| g == 1.0);
-        Ok(Self { ambs, current_gain, tdbs, sensor_bias: v.sensor_bias_m.clone(), unit_gain })
+        Ok(Self { ambs, negative_stiffness_scale, current_gain, tdbs, sensor_bias: v.sensor_bias_m.clone(), unit_gain })
     }
 
     /// The rotor file's plant.
     pub(crate) fn nominal(rotor: &Rotor) -> Self {
         Self::new(rotor, &PlantVariation::nominal(rotor, 0.0)).expect("the nominal plant is valid")
+    }
+
+    /// Whether k_s is the rotor file's on every AMB (the simulation's shared nominal K).
+    pub(crate) fn nominal_negative_stiffness(&self) -> bool {
+        self.negative_stiffness_scale.iter().all(|&g| g == 1.0)
     }
 
     /// The current entering the plant on channel k: α_k i (i already saturated).
@@ -189,6 +212,14 @@ mod tests {
         assert_eq!(p.tdbs[2].friction_dynamic, 0.17);
         assert_eq!(p.tdbs[2].friction_static, rotor.tdbs[2].friction_static);
         assert_eq!(p.applied(2, 3.0), 1.1 * 3.0);
+        assert!(p.nominal_negative_stiffness());
+        v.amb_negative_stiffness_scale[0] = 0.9;
+        let p = Plant::new(&rotor, &v).unwrap();
+        assert_eq!(p.ambs[0].displacement_stiffness, rotor.ambs[0].displacement_stiffness * 0.9);
+        assert_eq!(p.ambs[1].displacement_stiffness, rotor.ambs[1].displacement_stiffness);
+        assert!(!p.nominal_negative_stiffness());
+        v.amb_negative_stiffness_scale.clear();
+        assert!(Plant::new(&rotor, &v).unwrap().nominal_negative_stiffness(), "empty (older variations): nominal");
     }
 
     #[test]
@@ -203,6 +234,8 @@ mod tests {
         assert!(bad(&|v| v.tdb_friction_dynamic[0] = f64::NAN).contains("tdb_friction_dynamic"));
         assert!(bad(&|v| v.sensor_bias_m.pop().map_or((), drop)).contains("sensor_bias_m"));
         assert!(bad(&|v| v.sensor_noise_m = -1e-7).contains("sensor_noise_m"));
+        assert!(bad(&|v| v.amb_negative_stiffness_scale = vec![1.0, 0.0, 1.0]).contains("amb_negative_stiffness_scale"));
+        assert!(bad(&|v| v.amb_negative_stiffness_scale = vec![1.0]).contains("amb_negative_stiffness_scale"));
     }
 
     use crate::sim::options::Integrator;
@@ -238,6 +271,68 @@ mod tests {
             }
             assert!(contact && nominal.free_periods() > 0, "{integrator:?}: both free flight and contact were exercised");
             assert_eq!(scaled.currents(), &c, "the held (reported) currents are the commands");
+        }
+    }
+
+    fn rotor_with_negative_stiffness(scale: &[f64]) -> Rotor {
+        let mut rotor = presets::load("paper").unwrap();
+        for (a, &g) in rotor.ambs.iter_mut().zip(scale) {
+            a.displacement_stiffness *= g;
+        }
+        rotor
+    }
+
+    /// The k_s scale is exact: a nominal simulation given a plant with γ runs bitwise as a
+    /// simulation built from a rotor file whose k_s is γ k_s (free flight and contact, HHT
+    /// substeps or the modal integrator), while a clone of the nominal one (the batch's other
+    /// envs) keeps the nominal model; back to γ = 1 the simulation shares the nominal maps again.
+    #[test]
+    fn the_negative_stiffness_scale_is_the_rotor_files_k_s_scaled() {
+        let gamma = [1.1, 0.9, 1.05];
+        for integrator in [Integrator::Hht, Integrator::Modal] {
+            let build = |rotor: &Rotor| {
+                let options = SimOptions { spin: 2.0 * std::f64::consts::PI * 60.0, integrator, ..SimOptions::for_rotor(rotor) };
+                Simulation::new(rotor, options).unwrap()
+            };
+            let mut reference = build(&rotor_with_negative_stiffness(&gamma));
+            let mut nominal = build(&presets::load("paper").unwrap());
+            let mut other = nominal.clone();
+            let mut v = PlantVariation::nominal(nominal.rotor(), 0.0);
+            v.amb_negative_stiffness_scale = gamma.to_vec();
+            nominal.set_plant(&v).unwrap();
+            assert_eq!(nominal.rotor().ambs, other.rotor().ambs, "the rotor (the controllers' model) stays the rotor file's");
+            let mut nominal_reference = build(&presets::load("paper").unwrap());
+            let c = [0.5, 2.0, -0.3, 1.5, 0.2, 1.0];
+            for s in [&mut reference, &mut nominal, &mut other, &mut nominal_reference] {
+                s.set_currents(&c).unwrap();
+            }
+            let mut contact = false;
+            for k in 0..200 {
+                for s in [&mut reference, &mut nominal, &mut other, &mut nominal_reference] {
+                    s.step().unwrap();
+                }
+                contact |= reference.tdb_forces().iter().any(|f| f.normal > 0.0);
+                assert_eq!(reference.generalised_state(), nominal.generalised_state(), "{integrator:?} period {k}");
+                assert_eq!(other.generalised_state(), nominal_reference.generalised_state(), "{integrator:?} period {k}: the clone stays nominal");
+            }
+            assert!(contact && reference.free_periods() > 0, "{integrator:?}: both free flight and contact were exercised");
+            assert_ne!(reference.generalised_state(), other.generalised_state(), "{integrator:?}: k_s changed the motion");
+            // The maps of γ are not offered to the nominal model, and back at γ = 1 the
+            // simulation uses the nominal model's maps (the clone's, shared).
+            other.adopt_maps(&nominal.shared_maps());
+            nominal.set_plant(&PlantVariation::nominal(nominal.rotor(), 0.0)).unwrap();
+            let state = other.snapshot();
+            nominal.restore(state).unwrap();
+            for _ in 0..20 {
+                nominal.step().unwrap();
+                other.step().unwrap();
+                nominal_reference.step().unwrap();
+            }
+            assert_eq!(other.generalised_state(), nominal_reference.generalised_state(), "{integrator:?}: maps of γ were not adopted");
+            assert_eq!(nominal.generalised_state(), other.generalised_state(), "{integrator:?}: back on the nominal model");
+            if integrator == Integrator::Modal {
+                assert_eq!(nominal.shared_maps().addresses(), other.shared_maps().addresses(), "the nominal maps are shared again");
+            }
         }
     }
 

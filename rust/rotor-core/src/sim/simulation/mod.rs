@@ -43,7 +43,11 @@ pub use state::{EnergyLog, ModalState, SimSnapshot, SimState, SpinState, TdbStat
 /// only the spin-dependent matrices, the state and the workspace are copied.
 #[derive(Debug, Clone)]
 pub struct Simulation {
+    /// The model simulated: `nominal`, or one of the plant's own when its k_s differs
+    /// ([`Simulation::set_plant`], sim::plant).
     shared: Arc<SharedModel>,
+    /// The rotor file's model (shared with the batch).
+    nominal: Arc<SharedModel>,
     options: SimOptions,
     /// Everything a step advances or a restart changes (what a snapshot holds).
     run: SimState,
@@ -87,6 +91,8 @@ pub struct SharedMaps {
     modal: Vec<(ModalKey, Arc<ModalStepper>)>,
     flight: Vec<(FlightKey, Arc<ModalFlight>)>,
     free_flight: Vec<((u64, u64, u64), Arc<FreeFlightMaps>)>,
+    /// γ per AMB of the K the maps were built for (adopted only by a model with the same).
+    negative_stiffness_scale: Vec<f64>,
 }
 
 impl SharedMaps {
@@ -246,8 +252,9 @@ impl Simulation {
             .map(|f| Arc::new(Self::stiffness_for(&rotor, &options, &local, &structure, f)));
         let damping = SharedCache::default();
         let d = damping.get_or_build(options.spin.to_bits(), || structure.damping(options.spin));
+        let id = next_model_id();
         let mut hht = Hht::new(options.hht, structure.mass.clone(), d, options.spin.to_bits(), stiffness[fault_index(fault)].clone(),
-                               fault_index(fault) as u64, pn, structure.local.clone())?;
+                               (id << 2) | fault_index(fault) as u64, pn, structure.local.clone())?;
         hht.set_error_estimate(matches!(options.model, ModelKind::Full { .. }));
         let n = structure.n();
         let currents = vec![0.0; 2 * rotor.ambs.len()];
@@ -262,6 +269,11 @@ impl Simulation {
             matrix_speed: options.spin,
             angle: unbalance.map_or(0.0, |u| u.phase),
             acceleration: 0.0,
+        });
+        let shared = Arc::new(SharedModel {
+            negative_stiffness_scale: vec![1.0; rotor.ambs.len()],
+            rotor: rotor.clone(), local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(),
+            modal_flight: SharedCache::default(), spin: spin_model, amplifiers, id,
         });
         let mut sim = Self {
             run: SimState {
@@ -300,7 +312,8 @@ impl Simulation {
             flight: None,
             flight_failed: None,
             modal_sensors: vec![0.0; 2 * rotor.ambs.len()],
-            shared: Arc::new(SharedModel { rotor, local, structure, nonlinear_rows, stiffness, damping, free_flight: SharedCache::default(), modal: SharedCache::default(), modal_flight: SharedCache::default(), spin: spin_model, amplifiers }),
+            nominal: shared.clone(),
+            shared,
             options,
         };
         sim.set_state(DVector::zeros(n), DVector::zeros(n));
@@ -350,7 +363,7 @@ impl Simulation {
     /// free-flight maps): while a handle lives, simulations at the same speed find the map in
     /// the shared caches instead of building it again (bitwise the same map).
     pub fn shared_maps(&self) -> SharedMaps {
-        let mut out = SharedMaps::default();
+        let mut out = SharedMaps { negative_stiffness_scale: self.shared.negative_stiffness_scale.clone(), ..Default::default() };
         if let Some(m) = &self.modal {
             out.modal.push((m.key, m.map.clone()));
         }
@@ -370,6 +383,9 @@ impl Simulation {
     /// speeds; they are bitwise what it would build.
     pub fn adopt_maps(&self, maps: &SharedMaps) {
         let shared = &*self.shared;
+        if maps.negative_stiffness_scale != shared.negative_stiffness_scale {
+            return; // maps of another K (a plant with another k_s)
+        }
         maps.modal.iter().for_each(|(k, m)| shared.modal.adopt(*k, m));
         maps.flight.iter().for_each(|(k, m)| shared.modal_flight.adopt(*k, m));
         maps.free_flight.iter().for_each(|(k, m)| shared.free_flight.adopt(*k, m));
@@ -495,19 +511,48 @@ impl Simulation {
         if !plant.unit_gain && self.options.amb_model != AmbForceModel::Linear {
             return Err(RotorError::InvalidArgument { name: "amb_current_stiffness_scale", expected: "1 with the bias-flux AMB model (its k_i also sets k_s)".into(), got: format!("{:?}", variation.amb_current_stiffness_scale) });
         }
+        if !plant.nominal_negative_stiffness() && self.options.amb_model != AmbForceModel::Linear {
+            return Err(RotorError::InvalidArgument { name: "amb_negative_stiffness_scale", expected: "1 with the bias-flux AMB model (its k_s follows from k_i, air gap and bias current)".into(), got: format!("{:?}", plant.negative_stiffness_scale) });
+        }
         if !(variation.sensor_noise_m.is_finite() && variation.sensor_noise_m >= 0.0) {
             return Err(RotorError::InvalidArgument { name: "sensor_noise_m", expected: "a standard deviation >= 0 in m".into(), got: variation.sensor_noise_m.to_string() });
         }
         if *self.plant != plant {
+            // (From a modal state too: `run.state` is stale there; read with the old model.)
+            let (q, v) = self.generalised_state();
+            let new_model = plant.negative_stiffness_scale != self.shared.negative_stiffness_scale;
             self.plant = Arc::new(plant);
+            if new_model {
+                self.use_model_of_plant();
+            }
             let held = self.run.currents.clone();
             self.set_currents(&held)?;
-            // (From a modal state too: `run.state` is stale there.)
-            let (q, v) = self.generalised_state();
             self.set_state(q, v);
         }
         self.noise = (variation.sensor_noise_m > 0.0).then(|| Normal::new(0.0, variation.sensor_noise_m).expect("validated"));
         Ok(())
+    }
+
+    /// Switches to the model of the plant's k_s: the nominal (shared) one, or a model of this
+    /// simulation's own ([`SharedModel::with_negative_stiffness`]). Every period map and the
+    /// HHT step matrices of the old K are dropped; the caller sets the state again.
+    fn use_model_of_plant(&mut self) {
+        self.shared = if self.plant.nominal_negative_stiffness() {
+            self.nominal.clone()
+        } else {
+            Arc::new(self.nominal.with_negative_stiffness(&self.options, &self.plant.negative_stiffness_scale))
+        };
+        self.free_flight = None;
+        self.free_flight_failed = None;
+        self.free_flight_key = (0, 0);
+        self.modal = None;
+        self.modal_failed = None;
+        self.flight = None;
+        self.flight_failed = None;
+        self.set_hht_stiffness(self.run.fault);
+        // D from this model's cache (the same matrix: D does not depend on k_s).
+        let spin = self.matrix_spin();
+        self.set_hht_spin(spin);
     }
 
     /// The simulated plant's parameters: (AMBs with their current limits, current gain per

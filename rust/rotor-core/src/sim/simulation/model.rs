@@ -24,11 +24,53 @@ pub(super) struct SharedModel {
     pub(super) modal_flight: SharedCache<FlightKey, ModalFlight>,
     /// Spin dynamics, if the speed is a state.
     pub(super) spin: Option<SpinModel>,
+    /// γ per AMB of `stiffness` (all ones: the rotor file's k_s; sim::plant).
+    pub(super) negative_stiffness_scale: Vec<f64>,
+    /// Unique per model (the HHT's stiffness key: its step matrices belong to one K).
+    pub(super) id: u64,
     /// Amplifier of each current channel `[AMB₀ x, AMB₀ y, …]` (None: ideal currents).
     pub(super) amplifiers: Vec<Option<Amplifier>>,
 }
 
+/// A fresh [`SharedModel::id`].
+pub(super) fn next_model_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 impl SharedModel {
+    /// This model with the AMB negative stiffness scaled by γ per AMB: its own K per fault
+    /// mode and empty caches (D, the period maps: built on use for this K); the rest shared
+    /// by value. The rotor stays the rotor file's (the controllers' nominal model).
+    pub(super) fn with_negative_stiffness(&self, options: &SimOptions, scale: &[f64]) -> Self {
+        let mut scaled = self.rotor.clone();
+        for (a, &g) in scaled.ambs.iter_mut().zip(scale) {
+            a.displacement_stiffness *= g;
+        }
+        let stiffness = [FaultMode::None, FaultMode::PowerLoss, FaultMode::ControllerTrip]
+            .map(|f| Arc::new(Simulation::stiffness_for(&scaled, options, &self.local, &self.structure, f)));
+        Self {
+            rotor: self.rotor.clone(),
+            local: self.local.clone(),
+            structure: self.structure.clone(),
+            nonlinear_rows: self.nonlinear_rows.clone(),
+            stiffness,
+            damping: SharedCache::default(),
+            free_flight: SharedCache::default(),
+            modal: SharedCache::default(),
+            modal_flight: SharedCache::default(),
+            spin: self.spin,
+            amplifiers: self.amplifiers.clone(),
+            negative_stiffness_scale: scale.to_vec(),
+            id: next_model_id(),
+        }
+    }
+
+    /// The HHT's key of K in `fault`: the model and the fault mode.
+    pub(super) fn stiffness_key(&self, fault: FaultMode) -> u64 {
+        (self.id << 2) | fault_index(fault) as u64
+    }
+
     fn damping_at(&self, spin: f64) -> Arc<DMatrix<f64>> {
         self.damping.get_or_build(spin.to_bits(), || self.structure.damping(spin))
     }
@@ -111,7 +153,7 @@ pub(super) struct SpinModel {
 
 impl Simulation {
     pub(super) fn set_hht_stiffness(&mut self, fault: FaultMode) {
-        self.hht.set_stiffness(self.shared.stiffness[fault_index(fault)].clone(), fault_index(fault) as u64);
+        self.hht.set_stiffness(self.shared.stiffness[fault_index(fault)].clone(), self.shared.stiffness_key(fault));
     }
 
     /// Sets D = C + Ω G at Ω = `spin` (the matrix speed).
