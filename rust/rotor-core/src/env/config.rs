@@ -226,6 +226,14 @@ pub struct EnvConfig {
     /// Drop: simulate the fault inside reset (the episode starts when power returns) or as the
     /// first part of the episode (actions have no effect while the power is off).
     pub power_loss_in_reset: bool,
+    /// Drop, with `power_loss_in_reset`: apply `force_limit_n` to the fault simulated inside
+    /// reset too. A TDB force above the limit before power returns ends the simulation there;
+    /// the first step then terminates with the penalty (power never returns) and reports that
+    /// control period's peak TDB forces. Default false (RotorDrop-v0/-v1 unchanged: the limit
+    /// applies from the first step on). The episode is lost either way — the limit is the
+    /// catastrophic force — and stopping saves the simulation of a destroyed TDB, which at high
+    /// speed and friction (dry whirl) costs up to minutes of bisected substeps.
+    pub force_limit_in_reset: bool,
     /// Drop: levitated time under the baseline before the fault (s).
     pub settle_time_s: f64,
     /// Agent and baseline control period T (s), 1e-5 to 1e-2; currents are held over it
@@ -275,6 +283,7 @@ impl Default for EnvConfig {
             scenario: Scenario::default(),
             randomisation: Default::default(),
             power_loss_in_reset: true,
+            force_limit_in_reset: false,
             settle_time_s: 0.01,
             control_period_s: 1e-3,
             residual_scale: 0.2,

@@ -198,6 +198,10 @@ struct RunState {
     elapsed: u64,
     levitated_steps: u64,
     impacts_before_power: Vec<u32>,
+    /// The peak TDB forces of the control period in reset that exceeded the force limit
+    /// (`force_limit_in_reset`; empty: none did).
+    #[serde(default)]
+    over_limit_in_reset: Vec<f64>,
     diverged: bool,
     obs: Vec<f32>,
     record: StepRecord,
@@ -262,6 +266,7 @@ impl Episode {
                 elapsed: 0,
                 levitated_steps: 0,
                 impacts_before_power: vec![0; n_tdb],
+                over_limit_in_reset: Vec::new(),
                 diverged: false,
                 obs: vec![0.0; dim],
                 record: StepRecord { peak_forces: vec![0.0; n_tdb], tdb_x: vec![0.0; n_tdb], tdb_y: vec![0.0; n_tdb], impacts: vec![0; n_tdb], impacts_after_power: vec![0; n_tdb], ..Default::default() },
@@ -373,6 +378,7 @@ impl Episode {
         self.sim.set_plant(&self.run.plant)?;
         self.baseline.reset();
         self.run.diverged = false;
+        self.run.over_limit_in_reset.clear();
         self.run.elapsed = 0;
         self.run.levitated_steps = 0;
         match self.config.task {
@@ -404,9 +410,16 @@ impl Episode {
                         self.run.command.fill(0.0);
                         self.advance_command();
                         self.run.power_off_left -= 1;
+                        if self.config.force_limit_in_reset {
+                            let peaks: Vec<f64> = self.sim.tdb_stats().iter().map(|s| s.window_peak).collect();
+                            if peaks.iter().any(|&f| f > self.config.force_limit_n) {
+                                self.run.over_limit_in_reset = peaks;
+                                break;
+                            }
+                        }
                     }
                 }
-                if self.run.power_off_left == 0 {
+                if self.run.power_off_left == 0 && self.run.over_limit_in_reset.is_empty() {
                     self.power_returns();
                 }
             }
@@ -447,12 +460,16 @@ impl Episode {
 
     /// One control period under `action` (length 2 n_amb, clipped to [−1, 1]; NaN counts as 0).
     pub fn step(&mut self, action: &[f64]) {
-        if self.run.diverged {
-            // Diverged in the reset phases (or stepped on after the end): end with the penalty.
+        if self.run.diverged || !self.run.over_limit_in_reset.is_empty() {
+            // Diverged or over the force limit in the reset phases (or stepped on after the
+            // end): end with the penalty.
             self.run.record.terms = RewardTerms { termination: -self.config.reward_weights.termination_penalty, ..Default::default() };
             self.run.record.reward = self.run.record.terms.total();
             self.run.record.terminated = true;
-            self.run.record.diverged = true;
+            self.run.record.diverged = self.run.diverged;
+            if !self.run.over_limit_in_reset.is_empty() {
+                self.run.record.peak_forces.copy_from_slice(&self.run.over_limit_in_reset);
+            }
             return;
         }
         let powered = self.run.power_on;
