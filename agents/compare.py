@@ -19,7 +19,9 @@ same scenarios with its CI and the probability of improvement (``paired_with_lqr
 Every policy runs through the same native vector env (``RotorDropVectorEnv``, 300 steps of
 1 ms after power returns) and observation path: the LQR as ``LqrPolicy.for_env`` in
 ``action_mode="direct"``; a learned policy in the action mode it was trained with (read from
-its ``run.json``) — in residual mode the env adds the same LQR to the policy's action.
+its ``run.json``) — in residual mode the env adds the same LQR to the policy's action, scaled by
+the ``residual_scale`` the policy was trained with (``INTERFACE_ENV_KWARGS``; nothing of the
+training distribution is taken from the run record).
 
 Metrics per episode, all counted from the moment power returns (the episode start):
 ``success`` — levitated without interruption for the last >= 50 ms of the episode (levitated:
@@ -75,11 +77,22 @@ class EpisodeResult:
     steps: int
 
 
-class Policy:
-    """A named controller with the action mode of the env it runs in."""
+#: Env constructor arguments that are part of a learned controller's interface: how its action
+#: becomes a current (residual mode: baseline + action x residual_scale x i_max). A policy is
+#: evaluated with the values it was trained with; everything else a run record holds (the training
+#: distribution: ranges, domain randomisation, reset_bank, reward weights) is not passed, so every
+#: policy runs on the same suite.
+INTERFACE_ENV_KWARGS = ("residual_scale",)
 
-    def __init__(self, name: str, action_mode: str, make: Callable[[Any], Callable[[np.ndarray, np.ndarray], np.ndarray]]):
+
+class Policy:
+    """A named controller with the action mode of the env it runs in and the interface arguments
+    (``INTERFACE_ENV_KWARGS``) that env is built with."""
+
+    def __init__(self, name: str, action_mode: str, make: Callable[[Any], Callable[[np.ndarray, np.ndarray], np.ndarray]],
+                 env_kwargs: dict[str, Any] | None = None):
         self.name, self.action_mode, self.make = name, action_mode, make
+        self.env_kwargs: dict[str, Any] = dict(env_kwargs or {})
 
 
 def lqr_policy() -> Policy:
@@ -161,6 +174,7 @@ def learned_policy(path: Path) -> Policy:
         assert_disjoint(seeds[0] + seeds[1], [EVAL_SEED_BASE])
     except AssertionError as e:
         raise ValueError(f"{path}: {e}") from None
+    env_kwargs = interface_env_kwargs(info, record)
     if is_native_policy(path):      # train.py --library native: model.pt + policy.json (agents/learners/policy_file.py)
         model = load_policy(path, *env_spaces(info))
     else:
@@ -177,7 +191,24 @@ def learned_policy(path: Path) -> Policy:
         return act
 
     name = path.parent.name if path.stem in ("model", "best_model") else path.stem
-    return Policy(name, info["action_mode"], make)
+    return Policy(name, info["action_mode"], make, env_kwargs)
+
+
+def interface_env_kwargs(info: dict[str, Any], record: Path) -> dict[str, Any]:
+    """The ``INTERFACE_ENV_KWARGS`` a run was trained with: from its ``env_kwargs`` (train.py
+    ``--env-kwarg``), else from its ``env_config`` (the env's full configuration, in every record);
+    a key in neither keeps the env's default."""
+    out: dict[str, Any] = {}
+    sources = [info.get(k) for k in ("env_kwargs", "env_config")]
+    for key in INTERFACE_ENV_KWARGS:
+        source = next((s for s in sources if isinstance(s, dict) and key in s), None)
+        if source is None:
+            continue
+        value = source[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            raise ValueError(f"{record}: {key!r}: expected a positive number, got {value!r}")
+        out[key] = float(value)
+    return out
 
 
 def run_policy(policy: Policy, scenarios: list[Scenario], orbit_index: int | None = None) -> tuple[list[EpisodeResult], dict[str, Any] | None]:
@@ -186,7 +217,7 @@ def run_policy(policy: Policy, scenarios: list[Scenario], orbit_index: int | Non
     from rotor_gym.envs import RotorDropVectorEnv
 
     n = len(scenarios)
-    venv = RotorDropVectorEnv(num_envs=n, max_episode_steps=EPISODE_STEPS, action_mode=policy.action_mode)
+    venv = RotorDropVectorEnv(num_envs=n, max_episode_steps=EPISODE_STEPS, action_mode=policy.action_mode, **policy.env_kwargs)
     seeds = [s.seed for s in scenarios]
     assert_disjoint(range(0, TRAIN_SEED_LIMIT), seeds)
     obs = None
@@ -369,6 +400,7 @@ def compare(policies: list[Policy], scenarios: list[Scenario], with_traces: bool
         all_results[p.name] = results
         report["policies"][p.name] = summarise(results)
         report["policies"][p.name]["action_mode"] = p.action_mode
+        report["policies"][p.name]["env_kwargs"] = dict(p.env_kwargs)
         report["policies"][p.name]["ci95"] = confidence_intervals(results)
         report["groups"][p.name] = groups(scenarios, results)
         report["episodes"][p.name] = [asdict(r) for r in results]
