@@ -56,7 +56,7 @@ if __package__ in (None, ""):
 from agents.common import (EVAL_SEED_BASE, POLICIES_DIR, TRAIN_SEED_LIMIT, assert_disjoint, build_policy, env_spaces,
                            is_native_policy, load_policy, read_model_file)
 from agents.metrics import MetricAccumulator
-from agents.scenarios import TIERS, Scenario, scenario_suite
+from agents.scenarios import TIERS, Scenario, scenario_suite, suite_env_kwargs
 from agents.stats import HIGHER_IS_BETTER, mean_ci, paired
 
 EPISODE_STEPS = 300
@@ -218,7 +218,8 @@ def run_policy(policy: Policy, scenarios: list[Scenario], orbit_index: int | Non
     from rotor_gym.envs import RotorDropVectorEnv
 
     n = len(scenarios)
-    venv = RotorDropVectorEnv(num_envs=n, max_episode_steps=EPISODE_STEPS, action_mode=policy.action_mode, **policy.env_kwargs)
+    venv = RotorDropVectorEnv(num_envs=n, max_episode_steps=EPISODE_STEPS, action_mode=policy.action_mode,
+                              **suite_env_kwargs(scenarios), **policy.env_kwargs)
     seeds = [s.seed for s in scenarios]
     assert_disjoint(range(0, TRAIN_SEED_LIMIT), seeds)
     obs = None
@@ -393,7 +394,7 @@ def compare(policies: list[Policy], scenarios: list[Scenario], with_traces: bool
     orbit = next((s.index for s in scenarios if all(getattr(s, k) == v for k, v in ORBIT_SCENARIO.items())), None)
     position = None if orbit is None else [s.index for s in scenarios].index(orbit)
     report: dict[str, Any] = {"scenarios": len(scenarios), "suite": [asdict(s) | {"seed": s.seed} for s in scenarios],
-                              "policies": {}, "groups": {}, "episodes": {}, "paired_with_lqr": {}}
+                              "suite_env_kwargs": suite_env_kwargs(scenarios), "policies": {}, "groups": {}, "episodes": {}, "paired_with_lqr": {}}
     traces = {}
     all_results: dict[str, list[EpisodeResult]] = {}
     for p in policies:

@@ -105,6 +105,25 @@ MISMATCH: dict[str, tuple[float, float]] = {
 }
 
 
+#: Env constructor arguments of a tier (the same for every controller): the ``hard`` tier applies
+#: the force limit to the power loss simulated in reset (``force_limit_in_reset``). With mismatch,
+#: some drops there run into dry whirl above the 100 kN limit before power returns; the episode is
+#: lost for every controller either way, and simulating the destroyed TDB on costs up to minutes
+#: per drop (bisected substeps). ``hard-nominal`` and ``standard`` keep the defaults (continuity).
+TIER_ENV_KWARGS: dict[str, dict[str, Any]] = {"hard": {"force_limit_in_reset": True}}
+
+
+def suite_env_kwargs(scenarios: list[Scenario]) -> dict[str, Any]:
+    """The env arguments of a suite: its tier's (:data:`TIER_ENV_KWARGS`); a suite mixing tiers
+    (``quick``) takes every tier's that agree, and refuses ones that conflict."""
+    out: dict[str, Any] = {}
+    for tier in dict.fromkeys(s.tier for s in scenarios):
+        for k, v in TIER_ENV_KWARGS.get(tier, {}).items():
+            if out.setdefault(k, v) != v:
+                raise ValueError(f"suite mixes tiers with different {k!r}")
+    return out
+
+
 def hard_suite(n: int = 48, mismatch: bool = True) -> list[Scenario]:
     """See the module docs (``mismatch=False``: the ``hard-nominal`` tier)."""
     golden = (0.6180339887498949, 0.4142135623730951, 0.7320508075688772)  # frac(phi), frac(sqrt2), frac(sqrt3)
