@@ -23,10 +23,13 @@ without mismatch (the hard tier of the first runs, kept for continuity): the pla
 separate from the episode's, so speed, unbalance, phase, loss and sensor-noise seed are equal
 and the two tiers pair episode by episode.
 
-Calibration (docs/results.md, "Hard tier with model mismatch"): the ranges were fixed before
-any run from the issue's examples and typical AMB tolerances (k_i, k_s ±10 %, i_max ±10 %,
-sensor bias ±5 µm = 2.5 % of the 0.2 mm clearance, noise up to 2 µm, TDB support ±30 %,
-μ_d 0.05–0.2); the strongest classical baseline must succeed in 30–80 % of the tier.
+Calibration (docs/results.md, "Hard tier with model mismatch"): the ranges were set from the
+issue's examples and typical AMB tolerances (k_i, k_s ±10 %, i_max ±10 %, sensor bias ±5 µm =
+2.5 % of the 0.2 mm clearance, noise up to 2 µm, TDB support ±30 %) with μ_d 0.05–0.2 first:
+the LQR succeeded in 16 of 48, but 16 of the 48 drops went into dry whirl above the 100 kN limit
+before power returned (lost for every controller). With μ_d 0.05–0.15 (the rotor file's 0.1
+± 50 %) 6 of 48 are lost before power returns and the LQR succeeds in 17 of 48 (0.35), inside
+the 30–80 % the tier must have for the strongest classical baseline; this is the tier.
 """
 
 from __future__ import annotations
@@ -101,7 +104,7 @@ MISMATCH: dict[str, tuple[float, float]] = {
     "sensor_noise_range_m": (0.0, 2e-6),
     "tdb_support_stiffness_scale_range": (0.7, 1.3),
     "tdb_support_damping_scale_range": (0.7, 1.3),
-    "tdb_friction_dynamic_range": (0.05, 0.2),
+    "tdb_friction_dynamic_range": (0.05, 0.15),
 }
 
 
