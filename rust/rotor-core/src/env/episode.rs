@@ -879,6 +879,50 @@ mod tests {
         check_impact_split(0.04, 140);
     }
 
+    /// `force_limit_in_reset`: the drop simulated in reset stops at the first control period
+    /// whose peak TDB force exceeds the limit — the period at which the same drop, stepped
+    /// through the episode, would terminate — and the first step terminates with the penalty
+    /// and that period's peaks, power never on; below the limit it changes nothing, and by
+    /// default the reset runs the whole fault.
+    #[test]
+    fn force_limit_in_reset_ends_the_drop_where_the_limit_is_exceeded() {
+        let limit = 15e3;
+        // The drop stepped through the episode (power off for the first 40 periods).
+        let mut stepped = episode(config(false, 0.04, FaultMode::PowerLoss));
+        reset(&mut stepped);
+        let mut over = None;
+        for k in 0..40 {
+            stepped.step(&[0.0; 6]);
+            if over.is_none() && stepped.record().peak_forces.iter().any(|&p| p > limit) {
+                over = Some((k, stepped.record().peak_forces.clone()));
+            }
+        }
+        let (k, peaks) = over.expect("the 40 ms drop exceeds 15 kN");
+        assert!(k > 0, "contact after the first period");
+        let mut limited = episode(EnvConfig { force_limit_n: limit, force_limit_in_reset: true, ..config(true, 0.04, FaultMode::PowerLoss) });
+        reset(&mut limited);
+        assert!(!limited.record().power_on);
+        limited.step(&[0.0; 6]);
+        let r = limited.record();
+        assert!(r.terminated && !r.diverged && !r.power_on);
+        assert_eq!(r.terms.termination, -limited.config().reward_weights.termination_penalty);
+        assert_eq!(r.peak_forces, peaks, "the peaks of period {k}, as the stepped drop had them");
+        // A snapshot of the ended reset still ends at its first step.
+        let mut restored = episode(EnvConfig { force_limit_n: limit, force_limit_in_reset: true, ..config(true, 0.04, FaultMode::PowerLoss) });
+        reset(&mut restored);
+        let snap = limited.snapshot();
+        restored.restore(serde_json::from_str(&serde_json::to_string(&snap).unwrap()).unwrap()).unwrap();
+        restored.step(&[0.0; 6]);
+        assert!(restored.record().terminated);
+        // Default (off), or a limit never reached: power returns after the whole fault.
+        for cfg in [EnvConfig { force_limit_n: limit, ..config(true, 0.04, FaultMode::PowerLoss) },
+                    EnvConfig { force_limit_in_reset: true, ..config(true, 0.04, FaultMode::PowerLoss) }] {
+            let mut ep = episode(cfg);
+            reset(&mut ep);
+            assert!(ep.record().power_on);
+        }
+    }
+
     /// A TDB force above `force_limit` in a step terminates it with the penalty; the limit does
     /// not change the trajectory.
     #[test]
