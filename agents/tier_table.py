@@ -6,9 +6,11 @@ the LQR with its CI and probability of improvement P — plus one row per traini
 (policies named ``<prefix>-s<seed>``): the mean over its seeds with the CI over seeds and the
 seed-averaged policy paired with the LQR (agents/seed_stats.py).
 
-    python -m agents.tier_table docs/results/hard-tier-mismatch.json [--seeds ppo-hard,sac-hard] [--policies lqr,...]
+    python -m agents.tier_table docs/results/hard-tier-mismatch.json [MORE.json …] [--seeds ppo-hard,sac-hard] [--policies lqr,...]
 
-No simulation: only the report is read.
+Several reports of the same suite (identical ``suite`` lists, e.g. runs made one after another)
+are merged first; a controller in more than one must have identical episodes in each. No
+simulation: only the reports are read.
 """
 
 from __future__ import annotations
@@ -62,6 +64,21 @@ def seeds_row(report: dict[str, Any], prefix: str) -> str:
             f"| {cell('impacts_after_power', 1.0, 1)} | {cell('time_to_relevitate_s', 1e3, 0)} |")
 
 
+def merge_reports(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """One report from several runs of the same suite (see the module docs)."""
+    out = {"suite": reports[0]["suite"], "policies": {}, "episodes": {}, "paired_with_lqr": {}}
+    for i, r in enumerate(reports):
+        if r["suite"] != out["suite"]:
+            raise ValueError(f"report {i}: another suite (scenario values or seeds differ); merge only runs of one suite")
+        for name in r["policies"]:
+            if name in out["episodes"] and out["episodes"][name] != r["episodes"][name]:
+                raise ValueError(f"report {i}: {name!r} has other episodes than in an earlier report")
+            out["policies"][name] = r["policies"][name]
+            out["episodes"][name] = r["episodes"][name]
+        out["paired_with_lqr"].update(r.get("paired_with_lqr", {}))
+    return out
+
+
 def tier_table(report: dict[str, Any], policies: list[str] | None = None, seeds: list[str] = ()) -> str:
     names = policies if policies is not None else [n for n in report["policies"]
                                                    if not any(n.startswith(p + "-s") for p in seeds)]
@@ -71,11 +88,11 @@ def tier_table(report: dict[str, Any], policies: list[str] | None = None, seeds:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("report", type=Path)
+    ap.add_argument("report", type=Path, nargs="+")
     ap.add_argument("--policies", default=None, help="comma-separated policy rows (default: every policy not in a seed group)")
     ap.add_argument("--seeds", default="", help="comma-separated prefixes of seed groups (<prefix>-s<seed>)")
     args = ap.parse_args(argv)
-    report = json.loads(args.report.read_text())
+    report = merge_reports([json.loads(p.read_text()) for p in args.report])
     policies = args.policies.split(",") if args.policies else None
     print(tier_table(report, policies, [p for p in args.seeds.split(",") if p]))
     return 0

@@ -1,7 +1,9 @@
 """agents/tier_table.py on a hand-built compare.py report: the rows carry the report's means,
 CIs (in kN / ms) and paired differences; seed groups become one row with the across-seed values."""
 
-from agents.tier_table import tier_table
+import pytest
+
+from agents.tier_table import merge_reports, tier_table
 
 
 def _policy(success, force_n, impacts, time_s):
@@ -41,3 +43,18 @@ def test_a_seed_group_is_one_row_with_the_across_seed_mean():
     assert " 0.62 [" in row, row   # mean of the seed means 0.5 and 0.75
     # Seed-averaged policy per scenario: (1, 1, 0.5, 0) vs the LQR's (1, 0, 0, 0): +0.375.
     assert "+0.375 [" in row and "(seed-averaged)" in row, row
+
+
+def test_reports_of_one_suite_merge_and_others_are_refused():
+    full = {**_report(), "suite": [{"seed": 1}, {"seed": 2}, {"seed": 3}, {"seed": 4}]}
+    first = {**full, "policies": {k: full["policies"][k] for k in ("lqr", "p-s0")},
+             "episodes": {k: full["episodes"][k] for k in ("lqr", "p-s0")}, "paired_with_lqr": {"p-s0": full["paired_with_lqr"]["p-s0"]}}
+    second = {**full, "policies": {k: full["policies"][k] for k in ("lqr", "p-s1")},
+              "episodes": {k: full["episodes"][k] for k in ("lqr", "p-s1")}, "paired_with_lqr": {"p-s1": full["paired_with_lqr"]["p-s1"]}}
+    merged = merge_reports([first, second])
+    assert tier_table(merged, seeds=["p"]) == tier_table(full, seeds=["p"])
+    with pytest.raises(ValueError, match="another suite"):
+        merge_reports([first, {**second, "suite": [{"seed": 9}]}])
+    other_lqr = {**second, "episodes": {**second["episodes"], "lqr": list(reversed(second["episodes"]["lqr"]))}}
+    with pytest.raises(ValueError, match="'lqr' has other episodes"):
+        merge_reports([first, other_lqr])
