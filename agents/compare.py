@@ -361,7 +361,7 @@ def plot(report: dict[str, Any], traces: dict[str, Any], out: Path) -> list[Path
             ax.set_xlabel("x [mm]")
             ax.set_ylabel("y [mm]")
         axes[0].legend(fontsize=8)
-        s = ORBIT_SCENARIO
+        s = report.get("orbit_scenario") or ORBIT_SCENARIO
         fig.suptitle(f"rotor centre after power returns: {s['speed_hz']:g} Hz, {s['unbalance_gmm']:g} g mm, "
                      f"{1e3 * s['power_loss_s']:g} ms power loss (clearance circle grey)")
         fig.tight_layout()
@@ -390,11 +390,18 @@ def parse_policies(spec: str | None) -> list[Policy]:
     return out
 
 
-def compare(policies: list[Policy], scenarios: list[Scenario], with_traces: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
-    orbit = next((s.index for s in scenarios if all(getattr(s, k) == v for k, v in ORBIT_SCENARIO.items())), None)
-    position = None if orbit is None else [s.index for s in scenarios].index(orbit)
+def compare(policies: list[Policy], scenarios: list[Scenario], with_traces: bool = True,
+            orbit_position: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Every policy on the suite. Orbits are traced for the suite's ``orbit_position``-th scenario,
+    or (None) for ``ORBIT_SCENARIO`` if the suite has it."""
+    if orbit_position is None:
+        orbit = next((s.index for s in scenarios if all(getattr(s, k) == v for k, v in ORBIT_SCENARIO.items())), None)
+        position = None if orbit is None else [s.index for s in scenarios].index(orbit)
+    else:
+        position = orbit_position
     report: dict[str, Any] = {"scenarios": len(scenarios), "suite": [asdict(s) | {"seed": s.seed} for s in scenarios],
-                              "suite_env_kwargs": suite_env_kwargs(scenarios), "policies": {}, "groups": {}, "episodes": {}, "paired_with_lqr": {}}
+                              "suite_env_kwargs": suite_env_kwargs(scenarios),
+                              "orbit_scenario": None if position is None else asdict(scenarios[position]), "policies": {}, "groups": {}, "episodes": {}, "paired_with_lqr": {}}
     traces = {}
     all_results: dict[str, list[EpisodeResult]] = {}
     for p in policies:
@@ -430,6 +437,9 @@ def main(argv: list[str] | None = None) -> int:
                          "(e.g. 1e-7: the state at power return moves by ~1e-12 m); compare with an unperturbed run")
     ap.add_argument("--json", type=Path, default=None, help="write the report as JSON")
     ap.add_argument("--plots", type=Path, default=None, help="write plots into this folder (needs matplotlib)")
+    ap.add_argument("--orbit-scenario", type=int, default=None, metavar="N",
+                    help="plot the orbits of the suite's N-th scenario (0-based; default: the standard suite's "
+                         "150 Hz / 1000 g mm / 150 ms / 0 deg one, if the suite has it)")
     args = ap.parse_args(argv)
     try:
         scenarios = scenario_suite(args.scenarios)
@@ -446,6 +456,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.limit < 1:
             ap.error(f"--limit: expected >= 1, got {args.limit}")
         scenarios = scenarios[: args.limit]
+    if args.orbit_scenario is not None and not 0 <= args.orbit_scenario < len(scenarios):
+        ap.error(f"--orbit-scenario: expected 0 to {len(scenarios) - 1} (the suite has {len(scenarios)} scenarios), got {args.orbit_scenario}")
     # Outputs first: a bad path must fail now, not after the whole suite has run.
     from rotor_gym.cli_checks import check_output_dir, check_output_file
 
@@ -461,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         policies = parse_policies(args.policies)
     except ValueError as e:
         ap.error(str(e))
-    report, traces = compare(policies, scenarios, with_traces=args.plots is not None)
+    report, traces = compare(policies, scenarios, with_traces=args.plots is not None, orbit_position=args.orbit_scenario)
     report["perturb_phase_deg"] = args.perturb_phase_deg
     print(f"RotorDrop-v0 comparison, {len(scenarios)} scenarios ({args.scenarios} suite), seeds from {EVAL_SEED_BASE}")
     print(markdown_table(report["policies"]))

@@ -280,6 +280,8 @@ def test_copy_outside_the_policies_folder_warns_but_loads(tmp_path):
     ["--plots", "{file}"],
     ["--plots", "{file}/plots"],
     ["--limit", "0"],
+    ["--orbit-scenario", "1"],
+    ["--orbit-scenario", "-1"],
     ["--policies", "lqr,{tmp}/missing.zip"],
 ])
 def test_compare_checks_outputs_and_numbers_before_the_run(tmp_path, monkeypatch, capsys, argv):
