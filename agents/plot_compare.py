@@ -244,7 +244,11 @@ def plot_failure_maps(combined: Combined, path: Path, title: str):
     names = list(combined.controllers)
     maps = {n: failure_map(combined, n) for n in names}
     forces = np.concatenate([m["peak_force_kn"] for m in maps.values()])
-    norm = LogNorm(vmin=float(forces.min()), vmax=float(forces.max()))  # a few terminated episodes reach ~100 kN
+    # Log scale (a few terminated episodes reach ~100 kN); an episode without any contact after
+    # power return (peak 0) is drawn at the smallest positive peak (LogNorm clips it there).
+    positive = forces[forces > 0]
+    vmin = float(positive.min()) if positive.size else 1.0
+    norm = LogNorm(vmin=vmin, vmax=max(float(forces.max()), vmin * 1.01), clip=True)
     cols = min(len(names), 2)
     rows = -(-len(names) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 4.6 * rows), squeeze=False, sharex=True, sharey=True)
