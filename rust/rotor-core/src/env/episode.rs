@@ -410,12 +410,10 @@ impl Episode {
                         self.run.command.fill(0.0);
                         self.advance_command();
                         self.run.power_off_left -= 1;
-                        if self.config.force_limit_in_reset {
-                            let peaks: Vec<f64> = self.sim.tdb_stats().iter().map(|s| s.window_peak).collect();
-                            if peaks.iter().any(|&f| f > self.config.force_limit_n) {
-                                self.run.over_limit_in_reset = peaks;
-                                break;
-                            }
+                        let stats = self.sim.tdb_stats();
+                        if self.config.force_limit_in_reset && stats.iter().any(|s| s.window_peak > self.config.force_limit_n) {
+                            self.run.over_limit_in_reset = stats.iter().map(|s| s.window_peak).collect();
+                            break;
                         }
                     }
                 }
