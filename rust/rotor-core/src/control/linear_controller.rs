@@ -11,7 +11,7 @@
 //! the currents the amplifiers really deliver (no observer wind-up at saturation).
 
 use crate::error::RotorError;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, DVectorView};
 use std::sync::Arc;
 
 /// The controller's matrices, shared by its clones (e.g. the baselines of a batch of envs).
@@ -25,11 +25,39 @@ struct Gains {
     offset: DVector<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct LinearController {
     gains: Arc<Gains>,
     state: DVector<f64>,
     initial: DVector<f64>,
+    /// Products of the last `output_into` / `update_from` (not part of the controller's value).
+    scratch: Scratch,
+}
+
+/// Buffers of the products, so that a control period allocates nothing: C x and D y (m), A x,
+/// B_y y and B_u (sat(u) − u₀) (n), sat(u) − u₀ (m).
+#[derive(Debug, Clone)]
+struct Scratch {
+    cx: DVector<f64>,
+    dy: DVector<f64>,
+    ax: DVector<f64>,
+    by: DVector<f64>,
+    bu: DVector<f64>,
+    du: DVector<f64>,
+}
+
+impl Scratch {
+    fn new(n: usize, m: usize) -> Self {
+        let z = DVector::zeros;
+        Self { cx: z(m), dy: z(m), ax: z(n), by: z(n), bu: z(n), du: z(m) }
+    }
+}
+
+/// Equal gains and states (the scratch buffers are not compared).
+impl PartialEq for LinearController {
+    fn eq(&self, other: &Self) -> bool {
+        self.gains == other.gains && self.state == other.state && self.initial == other.initial
+    }
 }
 
 impl LinearController {
@@ -68,7 +96,7 @@ impl LinearController {
         if all.iter().any(|x| x.iter().any(|v| !v.is_finite())) || offset.iter().chain(initial.iter()).any(|v| !v.is_finite()) {
             return Err(RotorError::InvalidArgument { name: "controller", expected: "finite matrices".into(), got: "NaN or inf entries".into() });
         }
-        Ok(Self { gains: Arc::new(Gains { a, b_y, b_u, c, d, offset }), state: initial.clone(), initial })
+        Ok(Self { gains: Arc::new(Gains { a, b_y, b_u, c, d, offset }), state: initial.clone(), initial, scratch: Scratch::new(n, m) })
     }
 
     /// Number of sensor inputs p and current outputs m.
@@ -77,16 +105,50 @@ impl LinearController {
     }
 
     /// Commanded currents for the measurement y (before saturation).
-    pub fn output(&self, y: &DVector<f64>) -> DVector<f64> {
-        let g = &*self.gains;
-        &g.c * &self.state + &g.d * y + &g.offset
+    pub fn output(&mut self, y: &[f64]) -> DVector<f64> {
+        let mut u = DVector::zeros(self.gains.c.nrows());
+        self.output_into(y, u.as_mut_slice());
+        u
     }
 
-    /// Advances the state with the measurement and the currents actually applied.
-    pub fn update(&mut self, y: &DVector<f64>, applied: &DVector<f64>) {
+    /// [`LinearController::output`] into `u` (m values), without allocating: u = (C x + D y) + u₀,
+    /// each product by nalgebra's `gemv` — the routine `&C * &x` uses for a vector — so the
+    /// result is bit for bit the allocating expression's.
+    pub fn output_into(&mut self, y: &[f64], u: &mut [f64]) {
         let g = &*self.gains;
-        let x = &g.a * &self.state + &g.b_y * y + &g.b_u * (applied - &g.offset);
-        self.state = x;
+        let s = &mut self.scratch;
+        s.cx.gemv(1.0, &g.c, &self.state, 0.0);
+        s.dy.gemv(1.0, &g.d, &DVectorView::from_slice(y, y.len()), 0.0);
+        for (k, out) in u.iter_mut().enumerate() {
+            *out = s.cx[k] + s.dy[k] + g.offset[k];
+        }
+    }
+
+    /// u ← u + (C x + D y + u₀): a residual command plus the controller's (as `*u += output`).
+    pub fn add_output_to(&mut self, y: &[f64], u: &mut [f64]) {
+        let g = &*self.gains;
+        let s = &mut self.scratch;
+        s.cx.gemv(1.0, &g.c, &self.state, 0.0);
+        s.dy.gemv(1.0, &g.d, &DVectorView::from_slice(y, y.len()), 0.0);
+        for (k, out) in u.iter_mut().enumerate() {
+            *out += s.cx[k] + s.dy[k] + g.offset[k];
+        }
+    }
+
+    /// Advances the state with the measurement and the currents actually applied:
+    /// x ← (A x + B_y y) + B_u (sat(u) − u₀), without allocating (as [`Self::output_into`]).
+    pub fn update_from(&mut self, y: &[f64], applied: &[f64]) {
+        let g = &*self.gains;
+        let s = &mut self.scratch;
+        for (k, d) in s.du.iter_mut().enumerate() {
+            *d = applied[k] - g.offset[k];
+        }
+        s.ax.gemv(1.0, &g.a, &self.state, 0.0);
+        s.by.gemv(1.0, &g.b_y, &DVectorView::from_slice(y, y.len()), 0.0);
+        s.bu.gemv(1.0, &g.b_u, &s.du, 0.0);
+        for (k, x) in self.state.iter_mut().enumerate() {
+            *x = s.ax[k] + s.by[k] + s.bu[k];
+        }
     }
 
     /// Heap bytes of this instance's own state, and of the gains it shares with its clones.
@@ -112,5 +174,43 @@ impl LinearController {
         }
         self.state.copy_from_slice(x);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The allocation-free products are bit for bit the matrix expressions they replace
+    /// (`&C * &x + &D * y + &u0` and `&A * &x + &B_y * y + &B_u * (sat(u) − u0)`), over several
+    /// periods of a controller with more states than inputs.
+    #[test]
+    fn buffered_products_equal_the_matrix_expressions_bitwise() {
+        let (n, m) = (11, 6);
+        let value = |i: usize, j: usize, salt: f64| ((i * 31 + j * 17) as f64 * 0.618 + salt).sin() * 10f64.powi((i + j) as i32 % 5 - 2);
+        let a = DMatrix::from_fn(n, n, |i, j| value(i, j, 0.1) * 0.3);
+        let b_y = DMatrix::from_fn(n, m, |i, j| value(i, j, 0.2));
+        let b_u = DMatrix::from_fn(n, m, |i, j| value(i, j, 0.3));
+        let c = DMatrix::from_fn(m, n, |i, j| value(i, j, 0.4));
+        let d = DMatrix::from_fn(m, m, |i, j| value(i, j, 0.5));
+        let u0 = DVector::from_fn(m, |i, _| value(i, 0, 0.6));
+        let x0 = DVector::from_fn(n, |i, _| value(i, 1, 0.7));
+        let mut ctrl = LinearController::new(a.clone(), b_y.clone(), b_u.clone(), c.clone(), d.clone(), u0.clone(), x0.clone()).unwrap();
+        let mut x = x0;
+        for period in 0..5 {
+            let y = DVector::from_fn(m, |i, _| value(i, period, 0.8) * 1e-5);
+            let expected_u = &c * &x + &d * &y + &u0;
+            let u = ctrl.output(y.as_slice());
+            assert_eq!(u.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), expected_u.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            let mut residual = vec![0.25; m];
+            ctrl.add_output_to(y.as_slice(), &mut residual);
+            for (r, e) in residual.iter().zip(expected_u.iter()) {
+                assert_eq!(r.to_bits(), (0.25 + e).to_bits());
+            }
+            let applied = expected_u.map(|v| v.clamp(-0.5, 0.5));
+            x = &a * &x + &b_y * &y + &b_u * (&applied - &u0);
+            ctrl.update_from(y.as_slice(), applied.as_slice());
+            assert_eq!(ctrl.state().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "period {period}");
+        }
     }
 }

@@ -39,7 +39,6 @@ use crate::control::LinearController;
 use crate::error::RotorError;
 use crate::forces::amb::FaultMode;
 use crate::sim::{PlantVariation, SimSnapshot, Simulation};
-use nalgebra::DVector;
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
@@ -393,13 +392,11 @@ impl Episode {
                 self.read_sensors_fresh();
                 for _ in 0..self.config.periods(self.config.settle_time_s) {
                     crate::interrupt::check("reset")?;
-                    let y = DVector::from_column_slice(&self.run.sensors);
-                    let u = self.baseline.output(&y);
-                    self.run.command.copy_from_slice(u.as_slice());
+                    self.baseline.output_into(&self.run.sensors, &mut self.run.command);
                     if !self.advance_command() {
                         break;
                     }
-                    self.update_baseline(&y);
+                    self.update_baseline();
                 }
                 self.sim.set_fault(self.run.params.fault);
                 self.run.power_on = false;
@@ -471,7 +468,6 @@ impl Episode {
             return;
         }
         let powered = self.run.power_on;
-        let y = DVector::from_column_slice(&self.run.sensors);
         if powered {
             let scale = match self.config.action_mode {
                 ActionMode::Direct => 1.0,
@@ -483,17 +479,14 @@ impl Episode {
                 *c = a * scale * self.max_current[k];
             }
             if self.config.action_mode == ActionMode::Residual {
-                let u = self.baseline.output(&y);
-                for (c, b) in self.run.command.iter_mut().zip(u.iter()) {
-                    *c += b;
-                }
+                self.baseline.add_output_to(&self.run.sensors, &mut self.run.command);
             }
         } else {
             self.run.command.fill(0.0);
         }
         let ok = self.advance_command();
         if ok && powered && self.config.action_mode == ActionMode::Residual {
-            self.update_baseline(&y);
+            self.update_baseline();
         }
         self.run.elapsed += 1;
         if powered {
@@ -588,9 +581,10 @@ impl Episode {
         true
     }
 
-    fn update_baseline(&mut self, y: &DVector<f64>) {
-        let applied = DVector::from_column_slice(self.sim.currents());
-        self.baseline.update(y, &applied);
+    /// The baseline's state update after a period that `advance_command` took: its input is
+    /// the period's starting measurement, which that call moved to `run.previous`.
+    fn update_baseline(&mut self) {
+        self.baseline.update_from(&self.run.previous, self.sim.currents());
     }
 
     /// Info, reward and termination of the step just taken (`powered`: power was on during it).
@@ -675,7 +669,7 @@ mod tests {
     use crate::fe::dofs::{index, Dof};
     use crate::forces::loads::STANDARD_GRAVITY;
     use crate::presets;
-    use nalgebra::DMatrix;
+    use nalgebra::{DMatrix, DVector};
 
     const T: f64 = 1e-3;
     /// Index of the power flag in the observation (p = 6 axes): 3p + 1.
