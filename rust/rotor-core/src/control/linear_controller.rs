@@ -115,10 +115,8 @@ impl LinearController {
     /// each product by nalgebra's `gemv` — the routine `&C * &x` uses for a vector — so the
     /// result is bit for bit the allocating expression's.
     pub fn output_into(&mut self, y: &[f64], u: &mut [f64]) {
-        let g = &*self.gains;
-        let s = &mut self.scratch;
-        s.cx.gemv(1.0, &g.c, &self.state, 0.0);
-        s.dy.gemv(1.0, &g.d, &DVectorView::from_slice(y, y.len()), 0.0);
+        self.output_products(y);
+        let (s, g) = (&self.scratch, &*self.gains);
         for (k, out) in u.iter_mut().enumerate() {
             *out = s.cx[k] + s.dy[k] + g.offset[k];
         }
@@ -126,13 +124,19 @@ impl LinearController {
 
     /// u ← u + (C x + D y + u₀): a residual command plus the controller's (as `*u += output`).
     pub fn add_output_to(&mut self, y: &[f64], u: &mut [f64]) {
+        self.output_products(y);
+        let (s, g) = (&self.scratch, &*self.gains);
+        for (k, out) in u.iter_mut().enumerate() {
+            *out += s.cx[k] + s.dy[k] + g.offset[k];
+        }
+    }
+
+    /// C x and D y into the scratch buffers.
+    fn output_products(&mut self, y: &[f64]) {
         let g = &*self.gains;
         let s = &mut self.scratch;
         s.cx.gemv(1.0, &g.c, &self.state, 0.0);
         s.dy.gemv(1.0, &g.d, &DVectorView::from_slice(y, y.len()), 0.0);
-        for (k, out) in u.iter_mut().enumerate() {
-            *out += s.cx[k] + s.dy[k] + g.offset[k];
-        }
     }
 
     /// Advances the state with the measurement and the currents actually applied:
