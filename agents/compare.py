@@ -48,10 +48,18 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
-
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+# One BLAS/OpenMP (and so torch intra-op) thread unless the user set the variables, before NumPy
+# and torch start their pools (as train.py): idle pools would spin against the env's threads, and
+# a product split over threads may round differently from one machine to another. (The LQR design
+# pins its own BLAS calls, rotor_gym.lqr.design_lqr.)
+from agents.learners.threads import limit_blas_threads  # noqa: E402  (imports nothing heavy)
+
+limit_blas_threads(1)
+
+import numpy as np  # noqa: E402
 
 from agents.common import (EVAL_SEED_BASE, POLICIES_DIR, TRAIN_SEED_LIMIT, assert_disjoint, build_policy, env_spaces,
                            is_native_policy, load_policy, read_model_file)

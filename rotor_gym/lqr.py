@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
+from threadpoolctl import threadpool_limits
 
 from rotor_gym import _core, observation
 from rotor_gym.rotor import Rotor
@@ -137,7 +138,20 @@ def discretise(a: np.ndarray, b: np.ndarray, c: np.ndarray, t: float) -> tuple[n
 
 def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float | None = None, cutoff_hz: float = 1500.0,
                weights: LqrWeights | None = None, plant: dict[str, np.ndarray] | None = None) -> LqrDesign:
-    """Designs the controller for ``rotor`` at ``speed_hz`` (gyroscopic terms at that speed)."""
+    """Designs the controller for ``rotor`` at ``speed_hz`` (gyroscopic terms at that speed).
+
+    BLAS and LAPACK run on one thread inside the design (``threadpoolctl``), whatever the process
+    has set: with more threads OpenBLAS splits its products differently, and the Riccati
+    solutions, hence the gains, changed at round-off level with the thread count. That was enough
+    to move chaotic drops, so the same seed gave other episodes on machines with other core counts
+    or ``OPENBLAS_NUM_THREADS``.
+    """
+    with threadpool_limits(limits=1):
+        return _design_lqr(rotor, speed_hz, sample_time, cutoff_hz, weights, plant)
+
+
+def _design_lqr(rotor: Rotor, speed_hz: float, sample_time: float | None, cutoff_hz: float,
+                weights: LqrWeights | None, plant: dict[str, np.ndarray] | None) -> LqrDesign:
     weights = weights or LqrWeights()
     if not rotor.ambs:
         raise ValueError(f"rotor: expected at least one [[amb]] entry for an AMB controller on '{rotor.name}', got none")

@@ -173,3 +173,18 @@ def test_sensitivity_peaks_of_a_loop_with_a_known_sensitivity():
         true_peak = s_abs(dense, j).max()
         assert true_peak * (1 - 1e-4) <= peaks[j] <= true_peak * (1 + 1e-14)
     assert peaks[0] == pytest.approx(2.03678, rel=1e-4) and peaks[1] == pytest.approx(1.28212, rel=1e-4)
+
+
+def test_design_does_not_depend_on_the_blas_thread_count(paper):
+    """The gains are bit for bit the same whatever number of BLAS threads the process allows
+    (with 2 OpenBLAS threads they used to differ at round-off level, which moved chaotic drops
+    between machines with other core counts)."""
+    from threadpoolctl import threadpool_limits
+
+    designs = []
+    for threads in (1, 2, 4):
+        with threadpool_limits(limits=threads):
+            designs.append(design_lqr(paper, speed_hz=100.0))
+    for other in designs[1:]:
+        for name in ("gain", "observer_gain", "a_d", "b_d", "c_d", "static_currents"):
+            assert np.array_equal(getattr(designs[0], name), getattr(other, name)), name
