@@ -136,6 +136,7 @@ def discretise(a: np.ndarray, b: np.ndarray, c: np.ndarray, t: float) -> tuple[n
     return e[:n, :n], e[:n, n:], c
 
 
+@threadpool_limits.wrap(limits=1)
 def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float | None = None, cutoff_hz: float = 1500.0,
                weights: LqrWeights | None = None, plant: dict[str, np.ndarray] | None = None) -> LqrDesign:
     """Designs the controller for ``rotor`` at ``speed_hz`` (gyroscopic terms at that speed).
@@ -146,12 +147,6 @@ def design_lqr(rotor: Rotor, speed_hz: float = 0.0, *, sample_time: float | None
     to move chaotic drops, so the same seed gave other episodes on machines with other core counts
     or ``OPENBLAS_NUM_THREADS``.
     """
-    with threadpool_limits(limits=1):
-        return _design_lqr(rotor, speed_hz, sample_time, cutoff_hz, weights, plant)
-
-
-def _design_lqr(rotor: Rotor, speed_hz: float, sample_time: float | None, cutoff_hz: float,
-                weights: LqrWeights | None, plant: dict[str, np.ndarray] | None) -> LqrDesign:
     weights = weights or LqrWeights()
     if not rotor.ambs:
         raise ValueError(f"rotor: expected at least one [[amb]] entry for an AMB controller on '{rotor.name}', got none")
